@@ -1,0 +1,422 @@
+#include "common/config.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+namespace marths {
+namespace {
+
+struct Unit {
+  const char* name;
+  double factor;
+};
+
+// Units accepted per dimension; the first is the SI unit named in messages.
+const std::map<std::string, std::vector<Unit>>& unit_table() {
+  static const std::map<std::string, std::vector<Unit>> table = {
+      {"length", {{"m", 1.0}, {"mm", 1e-3}, {"cm", 1e-2}, {"in", 0.0254}}},
+      {"stiffness",
+       {{"N/m", 1.0}, {"N/mm", 1e3}, {"kN/m", 1e3}, {"kN/mm", 1e6}, {"kip/in", 175126.8}}},
+      {"frequency", {{"Hz", 1.0}, {"kHz", 1e3}}},
+      {"force", {{"N", 1.0}, {"kN", 1e3}, {"kip", 4448.222}}},
+      {"mass", {{"kg", 1.0}, {"t", 1e3}}},
+      {"damping", {{"N*s/m", 1.0}, {"N s/m", 1.0}, {"Ns/m", 1.0}, {"kN*s/m", 1e3}, {"N*s/mm", 1e3}}},
+      {"time", {{"s", 1.0}, {"ms", 1e-3}}},
+      {"ratio", {{"%", 0.01}}},
+      {"angle", {{"rad", 1.0}, {"deg", M_PI / 180.0}}},
+      {"rot_stiffness", {{"N*m/rad", 1.0}, {"kN*m/rad", 1e3}}},
+      {"inertia", {{"kg*m^2", 1.0}}},
+      {"rot_damping", {{"N*m*s/rad", 1.0}}},
+      {"moment", {{"N*m", 1.0}, {"N m", 1.0}, {"Nm", 1.0}, {"kN*m", 1e3}, {"kN m", 1e3}}},
+      {"number", {}},
+  };
+  return table;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return {};
+  const auto e = s.find_last_not_of(" \t");
+  return s.substr(b, e - b + 1);
+}
+
+// The strict reader of one YAML mapping: remembers which keys were read so
+// that finish() can name the unknown ones.
+class Fields {
+ public:
+  Fields(YAML::Node node, std::string path, const std::string& file)
+      : node_(std::move(node)), path_(std::move(path)), file_(file) {
+    if (node_ && !node_.IsMap()) fail(path_, "must be a mapping of keys to values");
+  }
+
+  bool has(const std::string& key) const { return node_ && node_[key]; }
+
+  [[noreturn]] void fail(const std::string& field, const std::string& what,
+                         const YAML::Node& at = YAML::Node()) const {
+    std::string where = file_;
+    if (at && at.Mark().line >= 0) where += fmt::format(":{}", at.Mark().line + 1);
+    throw ConfigError(fmt::format("{}: {}: {}", where, field, what));
+  }
+
+  std::string field(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  YAML::Node raw(const std::string& key) {
+    used_.insert(key);
+    return node_ ? node_[key] : YAML::Node();
+  }
+
+  Fields sub(const std::string& key) { return Fields(raw(key), field(key), file_); }
+
+  double quantity(const YAML::Node& n, const std::string& dimension, const std::string& f) const {
+    if (!n.IsScalar()) fail(f, "must be a number or a quantity such as '1 Hz'", n);
+    try {
+      return parse_quantity(n.as<std::string>(), dimension, f);
+    } catch (const ConfigError& e) {
+      fail(f, e.what(), n);
+    }
+  }
+
+  double number(const std::string& key, double def, const std::string& dimension, double lo,
+                double hi, bool lo_open = false) {
+    const YAML::Node n = raw(key);
+    if (!n) return def;
+    const double v = quantity(n, dimension, field(key));
+    check_range(v, lo, hi, lo_open, field(key), n);
+    return v;
+  }
+
+  // A scalar applies to all six; a list must have exactly six entries.
+  Array6 array6(const std::string& key, const Array6& def, const std::string& dimension,
+                double lo, double hi, bool lo_open = false) {
+    const YAML::Node n = raw(key);
+    if (!n) return def;
+    Array6 out{};
+    if (n.IsScalar()) {
+      if (entry_dimension(dimension, 0) != entry_dimension(dimension, 5)) {
+        fail(field(key), "mixes translations and rotations: give a list of 6 (x y z rx ry rz)", n);
+      }
+      const double v = quantity(n, entry_dimension(dimension, 0), field(key));
+      check_range(v, lo, hi, lo_open, field(key), n);
+      out.fill(v);
+      return out;
+    }
+    if (!n.IsSequence() || n.size() != 6) {
+      fail(field(key), fmt::format("must be one value or a list of 6 (x y z rx ry rz), got {}",
+                                   n.IsSequence() ? std::to_string(n.size()) + " values" : "a mapping"),
+           n);
+    }
+    for (std::size_t i = 0; i < 6; ++i) {
+      const std::string f = fmt::format("{}[{}]", field(key), i);
+      out[i] = quantity(n[i], entry_dimension(dimension, i), f);
+      check_range(out[i], lo, hi, lo_open, f, n[i]);
+    }
+    return out;
+  }
+
+  long long integer(const std::string& key, long long def, long long lo, long long hi) {
+    const YAML::Node n = raw(key);
+    if (!n) return def;
+    const std::string s = n.IsScalar() ? n.as<std::string>() : std::string();
+    long long v = 0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size()) {
+      fail(field(key), fmt::format("'{}' is not an integer", s), n);
+    }
+    if (v < lo || v > hi) fail(field(key), fmt::format("{} is outside [{}, {}]", v, lo, hi), n);
+    return v;
+  }
+
+  std::string text(const std::string& key, const std::string& def,
+                   const std::vector<std::string>& allowed = {}) {
+    const YAML::Node n = raw(key);
+    if (!n) return def;
+    if (!n.IsScalar()) fail(field(key), "must be a string", n);
+    const std::string v = n.as<std::string>();
+    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+      fail(field(key), fmt::format("'{}' is not one of: {}", v, fmt::join(allowed, ", ")), n);
+    }
+    return v;
+  }
+
+  bool boolean(const std::string& key, bool def) {
+    const YAML::Node n = raw(key);
+    if (!n) return def;
+    try {
+      return n.as<bool>();
+    } catch (const YAML::Exception&) {
+      fail(field(key), fmt::format("'{}' is not true or false", n.as<std::string>()), n);
+    }
+  }
+
+  // "pose" and "wrench" are six entries of two kinds: x y z then rx ry rz.
+  static std::string entry_dimension(const std::string& dimension, std::size_t i) {
+    if (dimension == "pose") return i < 3 ? "length" : "angle";
+    if (dimension == "wrench") return i < 3 ? "force" : "moment";
+    if (dimension == "stiffness6") return i < 3 ? "stiffness" : "rot_stiffness";
+    if (dimension == "mass6") return i < 3 ? "mass" : "inertia";
+    if (dimension == "damping6") return i < 3 ? "damping" : "rot_damping";
+    return dimension;
+  }
+
+  // Every key present must have been read.
+  void finish() const {
+    if (!node_) return;
+    for (const auto& kv : node_) {
+      const std::string key = kv.first.as<std::string>();
+      if (!used_.count(key)) {
+        fail(field(key), fmt::format("unknown key (known here: {})", fmt::join(used_, ", ")),
+             kv.first);
+      }
+    }
+  }
+
+ private:
+  void check_range(double v, double lo, double hi, bool lo_open, const std::string& f,
+                   const YAML::Node& n) const {
+    if (!std::isfinite(v)) fail(f, fmt::format("{} is not finite", v), n);
+    if ((lo_open ? v <= lo : v < lo) || v > hi) {
+      fail(f, fmt::format("{:g} is outside {}{:g}, {:g}] (SI units)", v, lo_open ? "(" : "[", lo, hi), n);
+    }
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  std::string file_;
+  std::set<std::string> used_;
+};
+
+void apply_override(YAML::Node root, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError(fmt::format("--set '{}': expected key.path=value", assignment));
+  }
+  const std::string key = trim(assignment.substr(0, eq));
+  const std::string value = assignment.substr(eq + 1);
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) {
+    if (p.empty()) throw ConfigError(fmt::format("--set '{}': empty key component", assignment));
+    parts.push_back(p);
+  }
+  // Walk down with fresh handles: YAML::Node assignment would alias nodes.
+  std::vector<YAML::Node> chain{root};
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (next && !next.IsMap()) {
+      throw ConfigError(fmt::format("--set '{}': '{}' is a value, not a section", assignment, parts[i]));
+    }
+    chain.push_back(next);
+  }
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("--set '{}': value is not valid YAML: {}", assignment, e.msg));
+  }
+  chain.back()[parts.back()] = parsed;
+}
+
+int parse_direction(Fields& f, const std::string& key) {
+  const YAML::Node n = f.raw(key);
+  if (!n) return 0;
+  const std::string v = n.IsScalar() ? n.as<std::string>() : "";
+  if (v == "x" || v == "0") return 0;
+  if (v == "y" || v == "1") return 1;
+  if (v == "z" || v == "2") return 2;
+  f.fail(f.field(key), fmt::format("'{}' is not a direction (x, y or z)", v), n);
+}
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+}  // namespace
+
+int TestDefinition::ticks_per_step() const {
+  return static_cast<int>(std::lround(control_rate_hz / sim_rate_hz));
+}
+
+double parse_quantity(const std::string& text, const std::string& dimension,
+                      const std::string& field) {
+  const auto& table = unit_table();
+  const auto dim = table.find(dimension);
+  if (dim == table.end()) throw std::logic_error("parse_quantity: unknown dimension " + dimension);
+  const std::string s = trim(text);
+  double v = 0.0;
+  const char* begin = s.data();
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(begin, end, v);
+  if (r.ec != std::errc() || s.empty()) {
+    throw ConfigError(fmt::format("'{}' is not a number", text));
+  }
+  const std::string unit = trim(std::string(r.ptr, end));
+  if (!std::isfinite(v)) throw ConfigError(fmt::format("'{}' is not finite", text));
+  if (unit.empty()) return v;
+  for (const Unit& u : dim->second) {
+    if (unit == u.name) return v * u.factor;
+  }
+  std::vector<std::string> names;
+  for (const Unit& u : dim->second) names.emplace_back(u.name);
+  if (names.empty()) {
+    throw ConfigError(fmt::format("'{}': a plain number is expected here, not a unit '{}'", text, unit));
+  }
+  (void)field;
+  throw ConfigError(fmt::format("'{}': unit '{}' is not a {} unit (use {})", text, unit, dimension,
+                                fmt::join(names, ", ")));
+}
+
+TestDefinition load_test(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
+  const std::string fname = file.string();
+  std::ifstream in(file);
+  if (!in) throw ConfigError(fmt::format("{}: cannot open test definition", fname));
+  YAML::Node root;
+  try {
+    root = YAML::Load(in);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("{}:{}: malformed YAML: {}", fname, e.mark.line + 1, e.msg));
+  }
+  if (!root || !root.IsMap()) throw ConfigError(fmt::format("{}: the test definition must be a YAML mapping", fname));
+  for (const std::string& o : overrides) apply_override(root, o);
+
+  TestDefinition t;
+  t.file = std::filesystem::absolute(file);
+  const std::filesystem::path base = t.file.parent_path();
+  Fields top(root, "", fname);
+
+  {
+    Fields f = top.sub("test");
+    t.name = f.text("name", "");
+    if (t.name.empty() || t.name.size() > 31 ||
+        t.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_") !=
+            std::string::npos) {
+      f.fail(f.field("name"), fmt::format("'{}' must be 1-31 letters, digits, '-' or '_'", t.name));
+    }
+    t.domain_id = static_cast<int>(f.integer("domain_id", 0, 0, 230));
+    t.site = static_cast<int>(f.integer("site", 0, 0, 1000000));
+    t.duration_s = f.number("duration", 0.0, "time", 0.0, 1e6);
+    f.finish();
+  }
+  {
+    Fields f = top.sub("rates");
+    t.sim_rate_hz = f.number("simulation", 1024.0, "frequency", 1.0, 100000.0);
+    t.control_rate_hz = f.number("control", 4096.0, "frequency", 1.0, 100000.0);
+    const double ratio = t.control_rate_hz / t.sim_rate_hz;
+    if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
+      f.fail(f.field("control"), fmt::format("{:g} Hz must be an integer multiple of the simulation rate {:g} Hz",
+                                             t.control_rate_hz, t.sim_rate_hz));
+    }
+    f.finish();
+  }
+  {
+    Fields f = top.sub("ground_motion");
+    const std::string gm = f.text("file", "");
+    if (gm.empty()) f.fail(f.field("file"), "is required (a PEER AT2 or csv record)");
+    std::filesystem::path p(gm);
+    t.ground_motion.file = p.is_absolute() ? p : (base / p).lexically_normal();
+    if (!std::filesystem::exists(t.ground_motion.file)) {
+      f.fail(f.field("file"), fmt::format("'{}' does not exist", t.ground_motion.file.string()), f.raw("file"));
+    }
+    t.ground_motion.scale = f.number("scale", 1.0, "ratio", -100.0, 100.0);
+    t.ground_motion.direction = parse_direction(f, "direction");
+    f.finish();
+  }
+  {
+    Fields f = top.sub("structure");
+    t.structure.type = f.text("type", "sdof", {"sdof"});
+    t.structure.frequency_hz = f.number("frequency", 1.0, "frequency", 0.0, 1000.0, true);
+    t.structure.damping_ratio = f.number("damping_ratio", 0.05, "ratio", 0.0, 0.99);
+    t.structure.stiffness = f.number("stiffness", 19902.6, "stiffness", 0.0, 1e12, true);
+    t.structure.physical_stiffness = f.number("physical_stiffness", t.structure.stiffness, "stiffness", 0.0, 1e12);
+    f.finish();
+  }
+  {
+    Fields f = top.sub("controller");
+    t.controller.compensation = f.text("compensation", "none", {"none"});
+    // Paper Table 1 stroke capacities of the 1/5-scale LBCB actuators.
+    t.controller.stroke_limit = f.array6("stroke_limit", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
+                                         "pose", 0.0, 10.0, true);
+    t.controller.target_late_hold = static_cast<int>(f.integer("target_late_hold", 8, 1, 100000));
+    f.finish();
+  }
+  {
+    Fields f = top.sub("plant");
+    {
+      Fields a = f.sub("actuator");
+      ActuatorConfig d;
+      const Array6 a1b0 = a.array6("a1b0", Array6{d.a1b0, d.a1b0, d.a1b0, d.a1b0, d.a1b0, d.a1b0}, "number", 0.0, 1e20, true);
+      const Array6 a2 = a.array6("a2", Array6{d.a2, d.a2, d.a2, d.a2, d.a2, d.a2}, "number", 0.0, 1e15);
+      const Array6 a3 = a.array6("a3", Array6{d.a3, d.a3, d.a3, d.a3, d.a3, d.a3}, "number", 0.0, 1e6);
+      const Array6 b1 = a.array6("beta1", Array6{d.beta1, d.beta1, d.beta1, d.beta1, d.beta1, d.beta1}, "number", 0.0, 1e9);
+      const Array6 b2 = a.array6("beta2", Array6{d.beta2, d.beta2, d.beta2, d.beta2, d.beta2, d.beta2}, "number", 0.0, 1e12, true);
+      const Array6 kp = a.array6("kp", Array6{d.kp, d.kp, d.kp, d.kp, d.kp, d.kp}, "number", 0.0, 1000.0, true);
+      for (int i = 0; i < 6; ++i) t.plant.actuator[i] = {a1b0[i], a2[i], a3[i], b1[i], b2[i], kp[i]};
+      a.finish();
+    }
+    {
+      Fields s = f.sub("specimen");
+      t.plant.mass = s.array6("mass", Array6{29.13, 29.13, 29.13, 29.13, 29.13, 29.13}, "mass6", 0.0, 1e7, true);
+      t.plant.damping = s.array6("damping", Array6{50, 50, 50, 50, 50, 50}, "damping6", 0.0, 1e9);
+      // The rubber column: lateral 19.9026 N/mm; axial and rotational
+      // entries are stiff enough that those DOFs stay near zero.
+      t.plant.stiffness = s.array6("stiffness", Array6{19902.6, 19902.6, 2e5, 2e5, 2e5, 2e5}, "stiffness6", 0.0, 1e12);
+      s.finish();
+    }
+    auto sensor = [&](const std::string& key, const Array6& range, const Array6& noise) {
+      Fields s = f.sub(key);
+      SensorConfig c;
+      const std::string dim = key == "force" ? "wrench" : "pose";
+      c.range = s.array6("range", range, dim, 0.0, 1e9, true);
+      c.noise_std = s.array6("noise_std", noise, dim, 0.0, 1e9);
+      c.bits = static_cast<int>(s.integer("bits", 16, 2, 24));
+      s.finish();
+      return c;
+    };
+    t.plant.stroke = sensor("stroke", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
+                            {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
+    t.plant.force = sensor("force", {8900, 4500, 12300, 1130, 2030, 1130}, {2.0, 2.0, 2.0, 0.5, 0.5, 0.5});
+    t.plant.ext = sensor("ext", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
+                         {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
+    t.plant.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
+    f.finish();
+  }
+  {
+    Fields f = top.sub("qos");
+    t.qos.deadline_factor = f.number("deadline_factor", 4.0, "number", 0.0, 1e6);
+    t.qos.lease_s = f.number("lease", 1.0, "time", 0.0, 3600.0, true);
+    t.qos.start_timeout_s = f.number("start_timeout", 20.0, "time", 0.0, 3600.0, true);
+    t.qos.step_timeout_s = f.number("step_timeout", 5.0, "time", 0.0, 3600.0, true);
+    f.finish();
+  }
+  {
+    Fields f = top.sub("realtime");
+    t.realtime.priority = static_cast<int>(f.integer("priority", 80, 0, 99));
+    t.realtime.controller_cpu = static_cast<int>(f.integer("controller_cpu", 1, -1, 1023));
+    t.realtime.plant_cpu = static_cast<int>(f.integer("plant_cpu", 1, -1, 1023));
+    t.realtime.lock_memory = f.boolean("lock_memory", true);
+    f.finish();
+  }
+  top.finish();
+
+  // The ground-motion path is stored absolute so that the canonical form,
+  // and with it the hash, does not depend on the working directory.
+  root["ground_motion"]["file"] = t.ground_motion.file.string();
+  YAML::Emitter out;
+  out << root;
+  t.canonical_yaml = out.c_str();
+  t.hash = fnv1a(t.canonical_yaml);
+  return t;
+}
+
+}  // namespace marths

@@ -1,0 +1,104 @@
+// Test definitions: YAML in, validated SI values out.
+//
+// Every value is checked where it is read; an error names the file, the field
+// (dotted path), the line and the offending value. Unknown keys are errors,
+// so a typo never silently falls back to a default. A quantity may be written
+// as a plain number (SI) or as a string with a unit, "19.9026 N/mm", "5 %",
+// "1 Hz"; the conversion to SI happens here, at the edge, and nowhere else.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace marths {
+
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+using Array6 = std::array<double, 6>;
+
+struct ActuatorConfig {
+  double a1b0 = 2.1283e13, a2 = 4.2297e6, a3 = 3.3, beta1 = 425.0, beta2 = 9.9976e4;
+  double kp = 1.4;
+};
+
+struct SensorConfig {
+  Array6 range{};      // +- full scale, SI
+  Array6 noise_std{};  // SI
+  int bits = 16;
+};
+
+struct TestDefinition {
+  std::filesystem::path file;  // the YAML it came from
+  std::string name;            // also the DDS partition
+  int domain_id = 0;
+  int site = 0;
+  double duration_s = 0.0;     // 0: the whole ground-motion record
+
+  double sim_rate_hz = 1024.0;
+  double control_rate_hz = 4096.0;
+  int ticks_per_step() const;  // control_rate / sim_rate, an integer by validation
+
+  struct GroundMotionDef {
+    std::filesystem::path file;  // absolute
+    double scale = 1.0;
+    int direction = 0;           // 0 x, 1 y, 2 z
+  } ground_motion;
+
+  struct Structure {
+    std::string type = "sdof";
+    double frequency_hz = 1.0;
+    double damping_ratio = 0.05;
+    double stiffness = 0.0;           // numerical column, N/m
+    double physical_stiffness = 0.0;  // nominal physical column, N/m
+  } structure;
+
+  struct Controller {
+    std::string compensation = "none";
+    Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock
+    int target_late_hold = 8;  // consecutive late targets before holding (realtime)
+  } controller;
+
+  struct Plant {
+    std::array<ActuatorConfig, 6> actuator{};
+    Array6 mass{}, damping{}, stiffness{};
+    SensorConfig stroke, force, ext;
+    std::uint64_t seed = 1;
+  } plant;
+
+  struct Qos {
+    double deadline_factor = 4.0;  // deadline = period * factor
+    double lease_s = 1.0;
+    double start_timeout_s = 20.0; // discovery and readiness
+    double step_timeout_s = 5.0;   // lockstep: longest wait for a peer's sample
+  } qos;
+
+  struct Realtime {
+    int priority = 80;
+    int controller_cpu = 1;
+    int plant_cpu = 1;
+    bool lock_memory = true;
+  } realtime;
+
+  std::string canonical_yaml;  // the definition after --set, as YAML
+  std::uint64_t hash = 0;      // FNV-1a of canonical_yaml: all services must agree
+};
+
+// Loads and validates a test definition. `overrides` are "key.path=value"
+// strings (the launcher's --set); a key that the schema does not know is an
+// error naming it. Relative file paths resolve against the YAML's folder.
+TestDefinition load_test(const std::filesystem::path& file,
+                         const std::vector<std::string>& overrides = {});
+
+// Parses "19.9026 N/mm" style quantities; `dimension` is one of "length",
+// "stiffness", "frequency", "force", "mass", "damping", "time", "ratio",
+// "angle", "number". Throws ConfigError naming `field`.
+double parse_quantity(const std::string& text, const std::string& dimension,
+                      const std::string& field);
+
+}  // namespace marths

@@ -1,0 +1,252 @@
+#include "common/node.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "common/clock.hpp"
+
+namespace marths {
+
+Mode parse_mode(const std::string& s) {
+  if (s == "lockstep") return Mode::lockstep;
+  if (s == "realtime") return Mode::realtime;
+  throw ConfigError(fmt::format("--mode '{}': use realtime or lockstep", s));
+}
+
+const char* to_string(Mode m) { return m == Mode::lockstep ? "lockstep" : "realtime"; }
+
+void add_node_options(CLI::App& app, NodeOptions& o) {
+  app.add_option("--test", o.test, "test definition (YAML)")->required();
+  app.add_option("--set", o.sets, "override a test field: key.path=value (repeatable)");
+  app.add_option("--mode", o.mode, "realtime | lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
+  app.add_option("--dds-config", o.dds_config,
+                 "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
+}
+
+std::string resolve_dds_config(const std::string& choice) {
+  if (choice == "env") return {};
+  if (choice == "loopback") return qos::loopback_config();
+  if (choice == "auto") {
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    return (uri && *uri) ? std::string() : qos::loopback_config();
+  }
+  std::ifstream in(choice);
+  if (!in) throw ConfigError(fmt::format("--dds-config '{}': cannot open", choice));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Node::Node(std::string service, const NodeOptions& options)
+    : service_(std::move(service)),
+      test_(load_test(options.test, options.sets)),
+      mode_(parse_mode(options.mode)),
+      domain_(static_cast<dds_domainid_t>(test_.domain_id), resolve_dds_config(options.dds_config)),
+      participant_(static_cast<dds_domainid_t>(test_.domain_id)),
+      target_topic(participant_, topic::kTarget),
+      restoring_topic(participant_, topic::kRestoring),
+      command_topic(participant_, topic::kActuatorCommand),
+      daq_topic(participant_, topic::kDaqSample),
+      state_topic(participant_, topic::kTestState),
+      status_topic_(participant_, topic::kServiceStatus),
+      control_topic_(participant_, topic::kTestControl),
+      event_topic_(participant_, topic::kEvent),
+      status_writer_(participant_, status_topic_, qos::status(test_.name, 2.0 * test_.qos.lease_s)),
+      event_writer_(participant_, event_topic_, qos::event(test_.name)),
+      control_reader_(participant_, control_topic_, qos::state(test_.name)) {}
+
+Node::~Node() {
+  stop_status_.store(true);
+  if (status_thread_.joinable()) status_thread_.join();
+}
+
+dds::Qos Node::loop_qos(double rate_hz, int depth) const {
+  qos::LoopTopic p;
+  p.period_s = 1.0 / rate_hz;
+  p.deadline_factor = test_.qos.deadline_factor;
+  p.depth = depth;
+  p.lease_s = test_.qos.lease_s;
+  p.partition = test_.name;
+  return qos::loop_topic(p);
+}
+
+void Node::watch(const dds::WriterBase& w, const EndpointStats& s) {
+  std::lock_guard lock(mutex_);
+  watched_.push_back({&w, nullptr, &s});
+}
+void Node::watch(const dds::ReaderBase& r, const EndpointStats& s) {
+  std::lock_guard lock(mutex_);
+  watched_.push_back({nullptr, &r, &s});
+}
+void Node::watch_loop(const rt::PeriodicLoop& loop) {
+  std::lock_guard lock(mutex_);
+  loop_ = &loop;
+}
+
+void Node::set_detail(const std::string& d) {
+  std::lock_guard lock(mutex_);
+  detail_ = d;
+}
+
+void Node::log(const std::string& message) const {
+  std::cerr << fmt::format("[marths-{}] {}\n", service_, message) << std::flush;
+}
+
+void Node::event(marths_EventSeverity severity, const std::string& code, const std::string& message,
+                 std::uint64_t step) {
+  marths_Event e{};
+  copy_bounded(e.source, service_);
+  e.site = test_.site;
+  e.severity = severity;
+  copy_bounded(e.code, code);
+  e.step = step;
+  e.test_hash = test_.hash;
+  e.send_time_ns = wall_ns();
+  copy_bounded(e.message, message);
+  static const char* names[] = {"info", "warning", "error", "fatal"};
+  log(fmt::format("{} {}: {}", names[severity], code, message));
+  (void)event_writer_.write(e);
+}
+
+void Node::publish_status() {
+  marths_ServiceStatus st{};
+  copy_bounded(st.service, service_);
+  st.site = test_.site;
+  char host[64] = {};
+  (void)gethostname(host, sizeof host - 1);
+  copy_bounded(st.host, host);
+  st.pid = static_cast<int32_t>(getpid());
+  st.test_hash = test_.hash;
+  st.send_time_ns = wall_ns();
+  st.state = state_.load(std::memory_order_relaxed);
+  st.progress = progress_.load(std::memory_order_relaxed);
+  st.total = total_.load(std::memory_order_relaxed);
+  std::lock_guard lock(mutex_);
+  if (loop_) {
+    st.loop.cycles = loop_->cycles();
+    st.loop.overruns = loop_->overruns();
+    const Histogram& p = loop_->period_histogram();
+    st.loop.period_min_ns = p.min();
+    st.loop.period_p50_ns = p.quantile(0.5);
+    st.loop.period_p99_ns = p.quantile(0.99);
+    st.loop.period_max_ns = p.max();
+    const Histogram& e = loop_->exec_histogram();
+    st.loop.exec_p50_ns = e.quantile(0.5);
+    st.loop.exec_p99_ns = e.quantile(0.99);
+    st.loop.exec_max_ns = e.max();
+    st.loop.wake_late_p99_ns = loop_->wake_late_histogram().quantile(0.99);
+    st.loop.wake_late_max_ns = loop_->wake_late_histogram().max();
+  }
+  std::uint32_t n = 0;
+  for (const Watched& w : watched_) {
+    if (n >= 8) break;
+    marths_EndpointCounters& c = st.endpoints[n++];
+    try {
+      const dds::EndpointStatus s = w.writer ? w.writer->status() : w.reader->status();
+      c.deadline_missed = s.deadline_missed;
+      c.samples_lost = s.samples_lost;
+      c.samples_rejected = s.samples_rejected;
+      c.matched = s.matched;
+    } catch (const dds::DdsError&) {
+      // The endpoint is being torn down; report what the node counted.
+    }
+    copy_bounded(c.topic, w.writer ? w.writer->topic_name() : w.reader->topic_name());
+    c.is_writer = w.writer != nullptr;
+    c.samples = w.stats->samples.load(std::memory_order_relaxed);
+    c.index_gaps = w.stats->index_gaps.load(std::memory_order_relaxed);
+    c.latency_p50_ns = w.stats->latency.quantile(0.5);
+    c.latency_p99_ns = w.stats->latency.quantile(0.99);
+    c.latency_max_ns = w.stats->latency.max();
+  }
+  st.n_endpoints = n;
+  copy_bounded(st.detail, detail_);
+  (void)status_writer_.write(st);
+}
+
+void Node::start_status(double period_s) {
+  const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(period_s * 1e9));
+  status_thread_ = std::thread([this, period] {
+    while (!stop_status_.load()) {
+      publish_status();
+      std::this_thread::sleep_for(period);
+    }
+  });
+}
+
+bool Node::abort_requested() {
+  marths_TestControl c;
+  while (control_reader_.take(c)) {
+    if (c.command == marths_CMD_ABORT) aborted_.store(true);
+  }
+  return aborted_.load();
+}
+
+bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
+                          const std::vector<const dds::ReaderBase*>& readers) {
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(test_.qos.start_timeout_s * 1e9);
+  auto unmatched = [&]() -> std::string {
+    for (const auto* w : writers)
+      if (w->matched() == 0) return w->topic_name() + " (writer: no reader yet)";
+    for (const auto* r : readers)
+      if (r->matched() == 0) return r->topic_name() + " (reader: no writer yet)";
+    return {};
+  };
+  std::string missing;
+  while (!(missing = unmatched()).empty()) {
+    if (monotonic_ns() > deadline) {
+      set_state(marths_SERVICE_FAILED);
+      event(marths_SEVERITY_ERROR, "discovery",
+            fmt::format("no peer within {:g} s for {}", test_.qos.start_timeout_s, missing));
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  set_state(marths_SERVICE_READY);
+  publish_status();
+  for (;;) {
+    marths_TestControl c;
+    while (control_reader_.take(c)) {
+      if (c.test_hash != test_.hash) {
+        event(marths_SEVERITY_ERROR, "config_mismatch",
+              fmt::format("TestControl for definition {:016x}, this service loaded {:016x} from {}",
+                          c.test_hash, test_.hash, test_.file.string()));
+        continue;
+      }
+      if (c.command == marths_CMD_ABORT) {
+        aborted_.store(true);
+        return false;
+      }
+      if (c.command == marths_CMD_START) {
+        set_state(marths_SERVICE_RUNNING);
+        return true;
+      }
+    }
+    if (monotonic_ns() > deadline) {
+      set_state(marths_SERVICE_FAILED);
+      event(marths_SEVERITY_ERROR, "start_timeout",
+            fmt::format("no TestControl START within {:g} s", test_.qos.start_timeout_s));
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+void Node::finish(marths_ServiceState final_state, const std::vector<const dds::WriterBase*>& flush) {
+  set_state(final_state);
+  stop_status_.store(true);
+  if (status_thread_.joinable()) status_thread_.join();
+  publish_status();
+  for (const auto* w : flush) (void)dds_wait_for_acks(w->handle(), DDS_SECS(2));
+  (void)dds_wait_for_acks(status_writer_.handle(), DDS_SECS(2));
+  (void)dds_wait_for_acks(event_writer_.handle(), DDS_SECS(2));
+}
+
+}  // namespace marths

@@ -1,0 +1,158 @@
+// What every marths service shares: the command line, the DDS participant and
+// topics of one test, status publication, events, and the start handshake.
+//
+// Lifecycle (as in ros2_control): configure (load the test, create every DDS
+// entity; anything that can fail fails here) -> wait_for_start (all endpoints
+// matched, READY published, TestControl START received) -> run (the service's
+// own loop) -> finish (final status, acknowledged, then exit).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/config.hpp"
+#include "common/dds.hpp"
+#include "common/histogram.hpp"
+#include "common/qos.hpp"
+#include "common/rt_loop.hpp"
+#include "common/topics.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace marths {
+
+enum class Mode { lockstep, realtime };
+Mode parse_mode(const std::string& s);  // throws ConfigError
+const char* to_string(Mode m);
+
+struct NodeOptions {
+  std::string test;                  // TEST.yaml
+  std::vector<std::string> sets;     // --set key=value
+  std::string mode = "lockstep";
+  std::string dds_config = "auto";   // auto | loopback | env | PATH.xml
+};
+
+// Adds --test, --set, --mode, --dds-config to a service's command line.
+void add_node_options(CLI::App& app, NodeOptions& o);
+
+// Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,
+// else the built-in loopback configuration (a test never touches the network
+// unless told to); "env" means CYCLONEDDS_URI or Cyclone's defaults.
+std::string resolve_dds_config(const std::string& choice);
+
+// Counters of one endpoint that the service updates itself (real-time safe:
+// relaxed atomics), besides the DDS statuses read by the status thread.
+struct EndpointStats {
+  std::atomic<std::uint64_t> samples{0};
+  std::atomic<std::uint32_t> index_gaps{0};
+  Histogram latency;  // from sample timestamps, where the sample carries one
+};
+
+class Node {
+  // Declared first: the topics below are created on this participant.
+  std::string service_;
+  TestDefinition test_;
+  Mode mode_;
+  dds::Domain domain_;
+  dds::Participant participant_;
+
+ public:
+  Node(std::string service, const NodeOptions& options);
+  ~Node();
+  Node(const Node&) = delete;
+  Node& operator=(const Node&) = delete;
+
+  const TestDefinition& test() const noexcept { return test_; }
+  Mode mode() const noexcept { return mode_; }
+  const std::string& service() const noexcept { return service_; }
+  const dds::Participant& participant() const noexcept { return participant_; }
+
+  // The QoS of a periodic loop topic at the given rate.
+  dds::Qos loop_qos(double rate_hz, int depth = 16) const;
+
+  // Topics of the test (created once, shared by this node's endpoints).
+  dds::Topic<marths_Target> target_topic;
+  dds::Topic<marths_Restoring> restoring_topic;
+  dds::Topic<marths_ActuatorCommand> command_topic;
+  dds::Topic<marths_DaqSample> daq_topic;
+  dds::Topic<marths_TestState> state_topic;
+
+  // Registers an endpoint for ServiceStatus (counters read from DDS plus the
+  // node's own). The endpoint and stats must outlive the status thread.
+  void watch(const dds::WriterBase& w, const EndpointStats& s);
+  void watch(const dds::ReaderBase& r, const EndpointStats& s);
+  void watch_loop(const rt::PeriodicLoop& loop);
+
+  void set_state(marths_ServiceState s) noexcept { state_.store(s, std::memory_order_relaxed); }
+  void set_progress(std::uint64_t done, std::uint64_t total) noexcept {
+    progress_.store(done, std::memory_order_relaxed);
+    total_.store(total, std::memory_order_relaxed);
+  }
+  void set_detail(const std::string& d);
+
+  // Publishes an Event and logs it. Not real-time safe.
+  void event(marths_EventSeverity severity, const std::string& code, const std::string& message,
+             std::uint64_t step = 0);
+
+  // Starts the status thread (publishes ServiceStatus every `period_s`).
+  void start_status(double period_s = 0.2);
+
+  // Waits until every listed endpoint has matched at least one peer, then
+  // publishes READY and waits for TestControl START. Returns false, with an
+  // Event, if the test is aborted or the start timeout passes; the Event says
+  // which endpoint had no peer.
+  bool wait_for_start(const std::vector<const dds::WriterBase*>& writers,
+                      const std::vector<const dds::ReaderBase*>& readers);
+
+  // True once TestControl ABORT was received (polled, not real-time safe).
+  bool abort_requested();
+
+  // Publishes the final status and waits (bounded) until the given writers'
+  // samples are acknowledged, so that nothing sent is lost at exit.
+  void finish(marths_ServiceState final_state, const std::vector<const dds::WriterBase*>& flush);
+
+  // Logging to stderr with the service name; not for the real-time loop.
+  void log(const std::string& message) const;
+
+ private:
+  void publish_status();
+
+  dds::Topic<marths_ServiceStatus> status_topic_;
+  dds::Topic<marths_TestControl> control_topic_;
+  dds::Topic<marths_Event> event_topic_;
+  dds::Writer<marths_ServiceStatus> status_writer_;
+  dds::Writer<marths_Event> event_writer_;
+  dds::Reader<marths_TestControl> control_reader_;
+
+  struct Watched {
+    const dds::WriterBase* writer = nullptr;
+    const dds::ReaderBase* reader = nullptr;
+    const EndpointStats* stats = nullptr;
+  };
+  std::vector<Watched> watched_;
+  const rt::PeriodicLoop* loop_ = nullptr;
+  std::atomic<marths_ServiceState> state_{marths_SERVICE_STARTING};
+  std::atomic<std::uint64_t> progress_{0}, total_{0};
+  std::atomic<bool> aborted_{false};
+  std::mutex mutex_;  // status publication and detail text
+  std::string detail_;
+  std::atomic<bool> stop_status_{false};
+  std::thread status_thread_;
+};
+
+// Copies a std::string into a bounded IDL string (char[N+1]), truncating.
+template <std::size_t N>
+void copy_bounded(char (&dst)[N], const std::string& src) noexcept {
+  const std::size_t n = std::min(src.size(), N - 1);
+  std::copy_n(src.data(), n, dst);
+  dst[n] = '\0';
+}
+
+}  // namespace marths

@@ -1,0 +1,412 @@
+// controller: owns the clock of the loop. Each control tick it reads the
+// plant (read), interpolates the target and turns it into strokes (update),
+// and commands the plant (write), as ros2_control's read -> update -> write.
+//
+// Tick i = k N + j (j = 1..N) belongs to the interval from step k to k+1:
+//   j = 1: the DAQ scan answering the command of tick k N (which reached
+//          x_target(k)) gives x_meas(k), r_meas(k) -> Restoring(k);
+//   all j: x_cmd = x_k + (j/N)(x_{k+1} - x_k) -> strokes -> ActuatorCommand(i).
+// In lockstep every read blocks until its sample is there, so the result does
+// not depend on machine load. In realtime nothing blocks: a missing Target is
+// predicted, then the interval is held at its end (slow-down) and after a
+// bound the test stops with the actuators holding their last command.
+#include <cmath>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "common/clock.hpp"
+#include "common/kinematics.hpp"
+#include "common/node.hpp"
+#include "services/controller/controller_model.hpp"
+
+namespace marths::controller {
+namespace {
+
+enum class Stop { none, done, aborted, peer_lost, late_hold, stroke_limit, non_finite, fk_failed };
+
+const char* describe(Stop s) {
+  switch (s) {
+    case Stop::none: return "running";
+    case Stop::done: return "done";
+    case Stop::aborted: return "aborted by TestControl";
+    case Stop::peer_lost: return "a peer stopped answering";
+    case Stop::late_hold: return "targets late beyond the bound: holding";
+    case Stop::stroke_limit: return "stroke command past its limit: interlock";
+    case Stop::non_finite: return "non-finite command: interlock";
+    case Stop::fk_failed: return "forward kinematics failed";
+  }
+  return "?";
+}
+
+StepTarget to_step_target(const marths_Target& t) {
+  StepTarget s;
+  s.step = t.step;
+  for (int i = 0; i < 6; ++i) {
+    s.x[i] = t.x[i];
+    s.v[i] = t.v[i];
+    s.a[i] = t.a[i];
+  }
+  return s;
+}
+
+class Controller {
+ public:
+  explicit Controller(Node& node)
+      : node_(node),
+        t_(node.test()),
+        n_(t_.ticks_per_step()),
+        interp_(n_, 1.0 / t_.sim_rate_hz),
+        command_writer_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
+        restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.sim_rate_hz, 1024)),
+        state_writer_(node.participant(), node.state_topic, qos::state(t_.name)),
+        target_reader_(node.participant(), node.target_topic, node.loop_qos(t_.sim_rate_hz, 1024)),
+        daq_reader_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
+        target_ws_(node.participant()),
+        daq_ws_(node.participant()) {
+    target_ws_.attach(target_reader_);
+    daq_ws_.attach(daq_reader_);
+    node.watch(command_writer_, command_stats_);
+    node.watch(restoring_writer_, restoring_stats_);
+    node.watch(target_reader_, target_stats_);
+    node.watch(daq_reader_, daq_stats_);
+    timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
+    if (node.mode() == Mode::realtime && n_ < 2) {
+      throw ConfigError(fmt::format(
+          "{}: rates.control ({:g} Hz) must be at least twice rates.simulation ({:g} Hz) in realtime "
+          "mode: numsub needs one control tick to answer",
+          t_.file.string(), t_.control_rate_hz, t_.sim_rate_hz));
+    }
+    command_.site = t_.site;
+    restoring_.site = t_.site;
+    for (StepTarget& r : ring_) r.step = ~std::uint64_t{0};  // empty slot
+  }
+
+  int run() {
+    node_.start_status();
+    publish_state(marths_PHASE_IDLE, "waiting for peers");
+    if (!node_.wait_for_start({&command_writer_, &restoring_writer_}, {&target_reader_, &daq_reader_})) {
+      publish_state(marths_PHASE_ABORTED, "did not start");
+      node_.finish(marths_SERVICE_FAILED, {&state_writer_});
+      return 2;
+    }
+    publish_state(marths_PHASE_RUNNING, "");
+
+    // Step 0 starts the first interval; wait for it in both modes.
+    if (!wait_target(0)) {
+      return stop_and_report();
+    }
+    interp_.begin(ring_[0]);
+    if (node_.mode() == Mode::lockstep) {
+      while (tick(true)) {
+        if ((tick_ & 1023) == 0 && node_.abort_requested()) stop_ = Stop::aborted;
+        if (stop_ != Stop::none) break;
+      }
+    } else {
+      for (const std::string& w : rt::configure_current_thread(
+               {t_.realtime.priority, t_.realtime.controller_cpu, t_.realtime.lock_memory})) {
+        node_.event(marths_SEVERITY_WARNING, "realtime", w);
+      }
+      rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
+      node_.watch_loop(loop);
+      loop.run([this](std::uint64_t cycle) noexcept {
+        if ((cycle & 255) == 255 && node_.abort_requested()) {
+          stop_ = Stop::aborted;
+          return false;
+        }
+        return tick(false);
+      });
+      node_.log(fmt::format("realtime loop: {} cycles, {} overruns, wake-up late p99 {:.1f} us max {:.1f} us",
+                            loop.cycles(), loop.overruns(),
+                            static_cast<double>(loop.wake_late_histogram().quantile(0.99)) / 1e3,
+                            static_cast<double>(loop.wake_late_histogram().max()) / 1e3));
+      const int code = stop_and_report();
+      return code;
+    }
+    return stop_and_report();
+  }
+
+ private:
+  // One control tick; returns false when the loop must stop (stop_ says why).
+  // Real-time safe when blocking is false.
+  bool tick(bool blocking) noexcept {
+    // read: the scan that answers the previous command.
+    if (!read_daq(tick_ - 1, blocking)) return false;
+    const Vec6 ext = to_vec(daq_.ext);
+    if (!kin_.forward(ext, x_meas_)) {
+      stop_ = Stop::fk_failed;
+      return false;
+    }
+    kin_.force(x_meas_, to_vec(daq_.force), r_meas_);
+
+    if (j_ == 1 && !restoring_sent_) {
+      send_restoring(interp_.from());
+      restoring_sent_ = true;
+      node_.set_progress(k_ + 1, n_steps_ + 1);
+      if (k_ >= n_steps_) {
+        stop_ = Stop::done;
+        return false;
+      }
+    }
+
+    // update: the interval's end target, predicted until it arrives.
+    drain_targets();
+    if (!interp_.has_next()) {
+      if (blocking) {
+        if (!wait_target(k_ + 1)) return false;
+      } else if (j_ >= 2 && !late_counted_) {
+        late_counted_ = true;
+        ++late_targets_;
+      }
+      if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
+    }
+    interp_.command(j_, x_cmd_);
+    kin_.inverse(x_cmd_, strokes_);
+    int index = -1;
+    switch (check_strokes(strokes_, t_.controller.stroke_limit, index)) {
+      case LimitCheck::ok: break;
+      case LimitCheck::non_finite:
+        stop_ = Stop::non_finite;
+        stop_index_ = index;
+        return false;
+      case LimitCheck::stroke_limit:
+        stop_ = Stop::stroke_limit;
+        stop_index_ = index;
+        return false;
+    }
+
+    // write.
+    command_.tick = tick_;
+    for (int i = 0; i < 6; ++i) command_.stroke_cmd[i] = strokes_[i];
+    command_.send_time_ns = wall_ns();
+    if (command_writer_.write(command_)) command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    ++tick_;
+
+    // advance within the interval, or hold its end until the target is there.
+    if (j_ < n_) {
+      ++j_;
+    } else if (interp_.has_next()) {
+      ++k_;
+      interp_.begin(ring_at(k_));
+      j_ = 1;
+      restoring_sent_ = false;
+      late_counted_ = false;
+      held_ticks_ = 0;
+    } else if (++held_ticks_ > t_.controller.target_late_hold) {
+      stop_ = Stop::late_hold;
+      return false;
+    }
+    return true;
+  }
+
+  static Vec6 to_vec(const double (&a)[6]) noexcept {
+    Vec6 v;
+    for (int i = 0; i < 6; ++i) v[i] = a[i];
+    return v;
+  }
+
+  bool read_daq(std::uint64_t expected_command, bool blocking) noexcept {
+    const std::int64_t start = blocking ? monotonic_ns() : 0;
+    for (;;) {
+      marths_DaqSample s;
+      while (daq_reader_.take(s)) {
+        if (s.site != t_.site) continue;
+        daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+        if (s.command_tick > 0 && s.command_tick == command_.tick) {
+          daq_stats_.latency.add(wall_ns() - s.command_send_time_ns);
+        }
+        if (have_daq_ && s.tick > daq_.tick + 1) {
+          daq_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(s.tick - daq_.tick - 1),
+                                          std::memory_order_relaxed);
+        }
+        daq_ = s;
+        have_daq_ = true;
+      }
+      if (have_daq_ && daq_.command_tick >= expected_command) return true;
+      if (!blocking) {
+        if (!have_daq_) {
+          // No scan at all yet: nothing to measure, hold this tick.
+          return false_if_waited_too_long();
+        }
+        ++stale_daq_;
+        return true;
+      }
+      if (monotonic_ns() - start > timeout_ns_) {
+        stop_ = Stop::peer_lost;
+        lost_topic_ = "DaqSample";
+        return false;
+      }
+      daq_ws_.wait(DDS_MSECS(50));
+    }
+  }
+
+  bool false_if_waited_too_long() noexcept {
+    if (static_cast<double>(++no_daq_ticks_) * 1e9 / t_.control_rate_hz > static_cast<double>(timeout_ns_)) {
+      stop_ = Stop::peer_lost;
+      lost_topic_ = "DaqSample";
+    }
+    return false;
+  }
+
+  void drain_targets() noexcept {
+    marths_Target s;
+    while (target_reader_.take(s)) {
+      if (s.site != t_.site) continue;
+      target_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+      if (have_target_ && s.step > last_target_step_ + 1) {
+        target_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(s.step - last_target_step_ - 1),
+                                           std::memory_order_relaxed);
+      }
+      target_stats_.latency.add(wall_ns() - s.send_time_ns);
+      last_target_step_ = s.step;
+      n_steps_ = s.last_step;
+      have_target_ = true;
+      bool finite = true;
+      for (int i = 0; i < 6; ++i)
+        finite = finite && std::isfinite(s.x[i]) && std::isfinite(s.v[i]) && std::isfinite(s.a[i]);
+      if (!finite) {
+        // A non-finite target is never commanded; treating it as missing
+        // makes the loop hold and stop at the bound.
+        ++non_finite_targets_;
+        continue;
+      }
+      ring_[s.step % kRing] = to_step_target(s);
+      ring_send_ns_[s.step % kRing] = s.send_time_ns;
+    }
+    if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
+  }
+
+  bool ring_has(std::uint64_t step) const noexcept { return ring_[step % kRing].step == step; }
+  const StepTarget& ring_at(std::uint64_t step) const noexcept { return ring_[step % kRing]; }
+
+  // Blocking wait for Target(step) (step 0 at start, and lockstep).
+  bool wait_target(std::uint64_t step) noexcept {
+    const std::int64_t start = monotonic_ns();
+    for (;;) {
+      drain_targets();
+      if (ring_has(step) && last_target_step_ >= step) {
+        return true;
+      }
+      if (monotonic_ns() - start > (step == 0 ? 2 * timeout_ns_ : timeout_ns_)) {
+        stop_ = Stop::peer_lost;
+        lost_topic_ = "Target";
+        return false;
+      }
+      if (node_.abort_requested()) {
+        stop_ = Stop::aborted;
+        return false;
+      }
+      target_ws_.wait(DDS_MSECS(50));
+    }
+  }
+
+  void send_restoring(const StepTarget& target) noexcept {
+    restoring_.step = target.step;
+    for (int i = 0; i < 6; ++i) {
+      restoring_.x_meas[i] = x_meas_[i];
+      restoring_.r_meas[i] = r_meas_[i];
+      restoring_.x_cmd[i] = x_cmd_[i];
+    }
+    restoring_.target_send_time_ns = ring_send_ns_[target.step % kRing];
+    restoring_.send_time_ns = wall_ns();
+    if (restoring_writer_.write(restoring_)) restoring_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  void publish_state(marths_TestPhase phase, const std::string& reason) {
+    marths_TestState s{};
+    copy_bounded(s.test, t_.name);
+    s.phase = phase;
+    s.step = k_;
+    s.test_hash = t_.hash;
+    s.send_time_ns = wall_ns();
+    copy_bounded(s.reason, reason);
+    (void)state_writer_.write(s);
+  }
+
+  int stop_and_report() {
+    if (late_targets_ > 0 || stale_daq_ > 0) {
+      node_.event(marths_SEVERITY_WARNING, "late_samples",
+                  fmt::format("{} intervals began without their Target in time; {} ticks used an older DAQ scan",
+                              late_targets_, stale_daq_),
+                  k_);
+    }
+    if (non_finite_targets_ > 0) {
+      node_.event(marths_SEVERITY_ERROR, "non_finite",
+                  fmt::format("{} Target samples had non-finite values and were not commanded", non_finite_targets_), k_);
+    }
+    const bool ok = stop_ == Stop::done;
+    std::string reason = describe(stop_);
+    if (stop_ == Stop::stroke_limit || stop_ == Stop::non_finite) {
+      reason = fmt::format("{}: actuator {} command {:.6g} m, limit {:.6g} m; holding the last command",
+                           reason, stop_index_, strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
+      node_.event(marths_SEVERITY_FATAL, "interlock", reason, k_);
+    } else if (stop_ == Stop::peer_lost) {
+      reason = fmt::format("no {} within {:g} s", lost_topic_, t_.qos.step_timeout_s);
+      node_.event(marths_SEVERITY_ERROR, "peer_lost", reason, k_);
+    } else if (!ok) {
+      node_.event(marths_SEVERITY_ERROR, "stopped", reason, k_);
+    }
+    publish_state(ok ? marths_PHASE_DONE : marths_PHASE_ABORTED, reason);
+    node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED,
+                 {&command_writer_, &restoring_writer_, &state_writer_});
+    command_writer_.unregister(command_);
+    restoring_writer_.unregister(restoring_);
+    return ok ? 0 : 3;
+  }
+
+  static constexpr std::size_t kRing = 64;
+
+  Node& node_;
+  const TestDefinition& t_;
+  const int n_;
+  kinematics::AxisKinematics kin_;
+  TargetInterpolator interp_;
+
+  dds::Writer<marths_ActuatorCommand> command_writer_;
+  dds::Writer<marths_Restoring> restoring_writer_;
+  dds::Writer<marths_TestState> state_writer_;
+  dds::Reader<marths_Target> target_reader_;
+  dds::Reader<marths_DaqSample> daq_reader_;
+  dds::WaitSet target_ws_, daq_ws_;
+  EndpointStats command_stats_, restoring_stats_, target_stats_, daq_stats_;
+
+  std::int64_t timeout_ns_ = 0;
+  std::uint64_t n_steps_ = 0;  // from Target.last_step
+  std::array<StepTarget, kRing> ring_{};
+  std::array<std::int64_t, kRing> ring_send_ns_{};
+  bool have_target_ = false;
+  std::uint64_t last_target_step_ = 0;
+
+  marths_DaqSample daq_{};
+  bool have_daq_ = false;
+  marths_ActuatorCommand command_{};
+  marths_Restoring restoring_{};
+
+  std::uint64_t k_ = 0, tick_ = 1;
+  int j_ = 1;
+  bool restoring_sent_ = false, late_counted_ = false;
+  int held_ticks_ = 0;
+  Vec6 x_meas_{}, r_meas_{}, x_cmd_{}, strokes_{};
+  Stop stop_ = Stop::none;
+  int stop_index_ = -1;
+  const char* lost_topic_ = "";
+  std::uint64_t late_targets_ = 0, stale_daq_ = 0, non_finite_targets_ = 0, no_daq_ticks_ = 0;
+};
+
+}  // namespace
+}  // namespace marths::controller
+
+int main(int argc, char** argv) {
+  CLI::App app{"marths-controller: the real-time loop, target interpolation and kinematics"};
+  marths::NodeOptions options;
+  marths::add_node_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    marths::Node node("controller", options);
+    marths::controller::Controller c(node);
+    return c.run();
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "[marths-controller] error: {}\n", e.what());
+    return 1;
+  }
+}

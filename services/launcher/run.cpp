@@ -1,0 +1,293 @@
+// `marths run`: starts the services of a test as separate processes on this
+// host, supervises them over DDS (readiness, START, progress, events), and
+// writes the test's record and summary.
+#include "services/launcher/run.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "common/clock.hpp"
+#include "common/dds.hpp"
+#include "common/metrics.hpp"
+#include "common/node.hpp"
+#include "common/qos.hpp"
+#include "common/topics.hpp"
+#include "services/launcher/summary.hpp"
+
+extern char** environ;
+
+namespace marths::launcher {
+namespace {
+
+volatile sig_atomic_t g_interrupted = 0;
+void on_signal(int) { g_interrupted = 1; }
+
+struct Child {
+  std::string service;
+  pid_t pid = -1;
+  bool running = false;
+  int exit_code = -1;
+  std::string log;
+};
+
+std::filesystem::path self_dir() {
+  return std::filesystem::read_symlink("/proc/self/exe").parent_path();
+}
+
+Child spawn(const std::string& service, const std::vector<std::string>& args,
+            const std::filesystem::path& log) {
+  const std::filesystem::path exe = self_dir() / ("marths-" + service);
+  if (!std::filesystem::exists(exe)) {
+    throw std::runtime_error(fmt::format("cannot find {} (expected beside marths)", exe.string()));
+  }
+  std::vector<std::string> argv_s{exe.string()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  Child c;
+  c.service = service;
+  c.log = log.string();
+  const int rc = posix_spawn(&c.pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error(fmt::format("cannot start {}: {}", exe.string(), std::strerror(rc)));
+  c.running = true;
+  return c;
+}
+
+std::string tail_of(const std::string& path, int lines) {
+  std::ifstream in(path);
+  std::vector<std::string> all;
+  for (std::string l; std::getline(in, l);) all.push_back(l);
+  std::string out;
+  for (std::size_t i = all.size() > static_cast<std::size_t>(lines) ? all.size() - lines : 0; i < all.size(); ++i)
+    out += "    " + all[i] + "\n";
+  return out;
+}
+
+const char* state_name(marths_ServiceState s) {
+  static const char* names[] = {"starting", "ready", "running", "held", "done", "failed"};
+  return (s >= 0 && s <= 5) ? names[s] : "?";
+}
+
+}  // namespace
+
+int run(const RunOptions& o) {
+  const TestDefinition t = load_test(o.test, o.sets);
+  const Mode mode = parse_mode(o.mode);
+  std::filesystem::create_directories(o.out);
+  const std::filesystem::path resolved = std::filesystem::absolute(o.out) / "test.yaml";
+  {
+    std::ofstream f(resolved);
+    f << "# " << t.file.string() << " as run, after --set; hash " << fmt::format("{:016x}", t.hash)
+      << "\n" << t.canonical_yaml << "\n";
+    if (!f) throw std::runtime_error(fmt::format("cannot write {}", resolved.string()));
+  }
+  // The services load the resolved copy, so they agree on every value.
+  const TestDefinition resolved_def = load_test(resolved);
+
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+
+  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
+  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+  dds::Topic<marths_Target> target_topic(pp, topic::kTarget);
+  dds::Topic<marths_Restoring> restoring_topic(pp, topic::kRestoring);
+  dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
+  dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
+  dds::Topic<marths_Event> event_topic(pp, topic::kEvent);
+  dds::Reader<marths_Target> target_reader(pp, target_topic, qos::record(t.name));
+  dds::Reader<marths_Restoring> restoring_reader(pp, restoring_topic, qos::record(t.name));
+  dds::Reader<marths_ServiceStatus> status_reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
+  dds::Reader<marths_Event> event_reader(pp, event_topic, qos::event(t.name));
+  dds::Writer<marths_TestControl> control_writer(pp, control_topic, qos::state(t.name));
+
+  const std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode,
+                                      "--dds-config", o.dds_config};
+  std::vector<Child> children;
+  for (const char* s : {"plant", "controller", "numsub"}) {
+    children.push_back(spawn(s, args, std::filesystem::absolute(o.out) / fmt::format("{}.log", s)));
+  }
+  fmt::print("marths run: {} ({} mode), sim {:g} Hz, control {:g} Hz, output in {}\n", t.name,
+             to_string(mode), t.sim_rate_hz, t.control_rate_hz, o.out.string());
+
+  Record rec;
+  std::map<std::string, marths_ServiceStatus> status;
+  std::vector<marths_Event> events;
+  auto drain = [&] {
+    marths_Target tg;
+    while (target_reader.take(tg)) rec.add_target(tg);
+    marths_Restoring rs;
+    while (restoring_reader.take(rs)) rec.add_restoring(rs);
+    marths_ServiceStatus st;
+    while (status_reader.take(st)) status[st.service] = st;
+    marths_Event ev;
+    while (event_reader.take(ev)) {
+      events.push_back(ev);
+      static const char* sev[] = {"info", "warning", "error", "FATAL"};
+      fmt::print("  event [{}] {} {}: {}\n", ev.source, sev[ev.severity], ev.code, ev.message);
+    }
+  };
+  auto reap = [&] {
+    for (Child& c : children) {
+      if (!c.running) continue;
+      int wstatus = 0;
+      if (waitpid(c.pid, &wstatus, WNOHANG) == c.pid) {
+        c.running = false;
+        c.exit_code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
+      }
+    }
+  };
+  auto any_running = [&] {
+    for (const Child& c : children)
+      if (c.running) return true;
+    return false;
+  };
+  std::uint32_t seq = 0;
+  auto command = [&](marths_TestCommand cmd) {
+    marths_TestControl c{};
+    copy_bounded(c.test, t.name);
+    c.seq = ++seq;
+    c.command = cmd;
+    c.test_hash = resolved_def.hash;
+    c.send_time_ns = wall_ns();
+    (void)control_writer.write(c);
+  };
+
+  std::string failure;
+  // Readiness: every service has matched its peers and loaded the same definition.
+  const auto start_deadline = std::chrono::steady_clock::now() +
+                              std::chrono::milliseconds(static_cast<int>(t.qos.start_timeout_s * 1000 + 2000));
+  for (;;) {
+    drain();
+    reap();
+    int ready = 0;
+    for (const char* s : {"numsub", "controller", "plant"}) {
+      auto it = status.find(s);
+      if (it == status.end()) continue;
+      if (it->second.test_hash != resolved_def.hash) {
+        failure = fmt::format("{} on {} loaded test definition {:016x}, expected {:016x}", s,
+                              it->second.host, it->second.test_hash, resolved_def.hash);
+      }
+      if (it->second.state == marths_SERVICE_READY || it->second.state == marths_SERVICE_RUNNING) ++ready;
+    }
+    if (!failure.empty()) break;
+    if (ready == 3) break;
+    for (const Child& c : children) {
+      if (!c.running) failure = fmt::format("{} exited with code {} before the test started", c.service, c.exit_code);
+    }
+    if (!failure.empty()) break;
+    if (g_interrupted) failure = "interrupted";
+    if (!failure.empty()) break;
+    if (std::chrono::steady_clock::now() > start_deadline) {
+      std::string missing;
+      for (const char* s : {"numsub", "controller", "plant"}) {
+        auto it = status.find(s);
+        if (it == status.end()) missing += fmt::format(" {} (no status)", s);
+        else if (it->second.state != marths_SERVICE_READY) missing += fmt::format(" {} ({})", s, state_name(it->second.state));
+      }
+      failure = fmt::format("services not ready within {:g} s:{}", t.qos.start_timeout_s + 2, missing);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  if (failure.empty()) {
+    command(marths_CMD_START);
+    auto last_print = t0;
+    while (any_running()) {
+      drain();
+      reap();
+      for (const Child& c : children) {
+        if (!c.running && c.exit_code != 0 && failure.empty()) {
+          failure = fmt::format("{} exited with code {}", c.service, c.exit_code);
+        }
+      }
+      if (g_interrupted && failure.empty()) failure = "interrupted";
+      if (!failure.empty()) break;
+      const auto now = std::chrono::steady_clock::now();
+      if (o.progress && now - last_print > std::chrono::seconds(1)) {
+        last_print = now;
+        const double wall = std::chrono::duration<double>(now - t0).count();
+        const std::uint64_t done = rec.restorings();
+        const std::uint64_t total = rec.planned();
+        std::uint64_t misses = 0;
+        for (auto& [name, st] : status)
+          for (std::uint32_t i = 0; i < st.n_endpoints; ++i) misses += st.endpoints[i].deadline_missed;
+        fmt::print("  step {}/{} ({:.0f} %), real-time factor {:.2f}, deadline misses {}\n", done, total,
+                   total ? 100.0 * static_cast<double>(done) / static_cast<double>(total) : 0.0,
+                   wall > 0 ? static_cast<double>(done) / t.sim_rate_hz / wall : 0.0, misses);
+        std::fflush(stdout);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  if (!failure.empty()) {
+    // Stop everyone: ABORT first (the controller holds), then signals.
+    command(marths_CMD_ABORT);
+    for (int i = 0; i < 150 && any_running(); ++i) {
+      drain();
+      reap();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    for (Child& c : children)
+      if (c.running) kill(c.pid, SIGTERM);
+    for (int i = 0; i < 100 && any_running(); ++i) {
+      reap();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    for (Child& c : children)
+      if (c.running) kill(c.pid, SIGKILL);
+    while (any_running()) {
+      reap();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (int i = 0; i < 10; ++i) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+
+  SummaryInput in;
+  in.test = &resolved_def;
+  in.mode = mode;
+  in.wall_s = wall_s;
+  in.failure = failure;
+  for (const Child& c : children) in.exit_codes[c.service] = c.exit_code;
+  in.status = status;
+  in.events = events;
+  write_timeseries(rec, o.out / "timeseries.csv");
+  const Summary s = summarize(rec, in);
+  write_summary_json(s, in, o.out / "summary.json");
+  print_summary(s, in, std::cout);
+  if (!failure.empty()) {
+    fmt::print(stderr, "marths run: FAILED: {}\n", failure);
+    for (const Child& c : children) {
+      if (c.exit_code != 0) fmt::print(stderr, "  {} (exit {}), last lines of {}:\n{}", c.service, c.exit_code, c.log, tail_of(c.log, 8));
+    }
+    return 1;
+  }
+  return s.steps_completed == s.steps_planned ? 0 : 1;
+}
+
+}  // namespace marths::launcher

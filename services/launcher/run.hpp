@@ -1,0 +1,21 @@
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace marths::launcher {
+
+struct RunOptions {
+  std::string test;
+  std::filesystem::path out;
+  std::string mode = "lockstep";
+  std::vector<std::string> sets;
+  std::string dds_config = "auto";
+  bool progress = true;
+};
+
+// Returns the process exit code: 0 when every step completed.
+int run(const RunOptions& options);
+
+}  // namespace marths::launcher

@@ -1,0 +1,152 @@
+// numsub: owns the numerical substructure, the ground motion and the
+// integrator. It is driven by Restoring samples: publish Target(k), wait for
+// Restoring(k), integrate to k+1 with the measured force, publish Target(k+1).
+// The same loop serves lockstep and realtime; in realtime the controller's
+// clock sets the pace and late targets are the controller's to handle.
+#include <cmath>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "common/clock.hpp"
+#include "common/ground_motion.hpp"
+#include "common/node.hpp"
+#include "services/numsub/numsub_model.hpp"
+
+namespace marths::numsub {
+namespace {
+
+std::array<double, 3> ground(const GroundMotion& gm, int direction, double t) {
+  std::array<double, 3> ag{0.0, 0.0, 0.0};
+  ag[direction] = gm.at(t);
+  return ag;
+}
+
+bool all_finite(const double (&v)[6]) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+int run(Node& node) {
+  const TestDefinition& t = node.test();
+  const GroundMotion gm = load_ground_motion(t.ground_motion.file, t.ground_motion.scale);
+  const auto& s = t.structure;
+  const LinearModel model = make_sdof(s.stiffness, s.physical_stiffness, s.frequency_hz,
+                                      s.damping_ratio, t.ground_motion.direction);
+  const double dt = 1.0 / t.sim_rate_hz;
+  const double duration = t.duration_s > 0.0 ? std::min(t.duration_s, gm.duration()) : gm.duration();
+  const auto n_steps = static_cast<std::uint64_t>(std::floor(duration / dt + 1e-9));
+  Integrator integ(model, dt);
+  node.log(fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m; {} steps of {:.6f} s; "
+                       "ground motion {} x {:g}, {} points at {:g} s",
+                       model.M(0, 0), model.C(0, 0), model.K(0, 0), n_steps, dt,
+                       gm.source, t.ground_motion.scale, gm.accel.size(), gm.dt));
+
+  EndpointStats target_stats, restoring_stats;
+  dds::Writer<marths_Target> target_writer(node.participant(), node.target_topic,
+                                           node.loop_qos(t.sim_rate_hz, 1024));
+  dds::Reader<marths_Restoring> restoring_reader(node.participant(), node.restoring_topic,
+                                                 node.loop_qos(t.sim_rate_hz, 1024));
+  dds::WaitSet ws(node.participant());
+  ws.attach(restoring_reader);
+  node.watch(target_writer, target_stats);
+  node.watch(restoring_reader, restoring_stats);
+  node.set_progress(0, n_steps + 1);
+  node.start_status();
+
+  if (!node.wait_for_start({&target_writer}, {&restoring_reader})) {
+    node.finish(marths_SERVICE_FAILED, {});
+    return 2;
+  }
+
+  marths_Target target{};
+  target.site = t.site;
+  marths_Restoring rest{};
+  Vec6 r_e{};
+  auto publish = [&](std::uint64_t k) {
+    const double tk = static_cast<double>(k) * dt;
+    Vec6 x, v, a;
+    integ.boundary(ground(gm, t.ground_motion.direction, tk), r_e, x, v, a);
+    target.step = k;
+    target.last_step = n_steps;
+    target.t = tk;
+    for (int i = 0; i < 6; ++i) {
+      target.x[i] = x[i];
+      target.v[i] = v[i];
+      target.a[i] = a[i];
+    }
+    target.send_time_ns = wall_ns();
+    if (target_writer.write(target)) target_stats.samples.fetch_add(1, std::memory_order_relaxed);
+  };
+
+  publish(0);
+  const auto timeout = static_cast<dds_duration_t>(t.qos.step_timeout_s * 1e9);
+  std::uint64_t k = 0;
+  int status = 0;
+  while (true) {
+    // Wait for Restoring(k); older ones (duplicates) are skipped.
+    bool got = false;
+    std::int64_t waited_from = monotonic_ns();
+    while (!got) {
+      while (restoring_reader.take(rest)) {
+        if (rest.site != t.site) continue;
+        if (rest.step < k) continue;
+        restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
+        if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
+        restoring_stats.latency.add(wall_ns() - rest.target_send_time_ns);
+        got = true;
+        break;
+      }
+      if (got) break;
+      if (node.abort_requested()) {
+        node.event(marths_SEVERITY_WARNING, "aborted", "TestControl ABORT received", k);
+        status = 3;
+        break;
+      }
+      if (monotonic_ns() - waited_from > timeout) {
+        node.event(marths_SEVERITY_ERROR, "peer_lost",
+                   fmt::format("no Restoring for step {} within {:g} s: controller gone?", k,
+                               t.qos.step_timeout_s),
+                   k);
+        status = 4;
+        break;
+      }
+      ws.wait(DDS_MSECS(100));
+    }
+    if (status != 0) break;
+    if (!all_finite(rest.r_meas) || !all_finite(rest.x_meas)) {
+      node.event(marths_SEVERITY_ERROR, "non_finite",
+                 fmt::format("Restoring({}) has a non-finite value; stopping before integrating it", k), k);
+      status = 5;
+      break;
+    }
+    for (int i = 0; i < 6; ++i) r_e[i] = rest.r_meas[i];
+    node.set_progress(k + 1, n_steps + 1);
+    if (k == n_steps) break;
+    const double tk = static_cast<double>(k) * dt;
+    integ.step(ground(gm, t.ground_motion.direction, tk), ground(gm, t.ground_motion.direction, tk + dt), r_e);
+    ++k;
+    publish(k);
+  }
+  node.finish(status == 0 ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&target_writer});
+  target_writer.unregister(target);
+  return status;
+}
+
+}  // namespace
+}  // namespace marths::numsub
+
+int main(int argc, char** argv) {
+  CLI::App app{"marths-numsub: the numerical substructure of a hybrid test"};
+  marths::NodeOptions options;
+  marths::add_node_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    marths::Node node("numsub", options);
+    return marths::numsub::run(node);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "[marths-numsub] error: {}\n", e.what());
+    return 1;
+  }
+}

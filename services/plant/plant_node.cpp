@@ -1,0 +1,219 @@
+// plant: the emulated loading assembly behind DDS. It answers each
+// ActuatorCommand with a DaqSample, as the lab's DAQ bridge will.
+//   lockstep: one plant step per command, so the run is deterministic;
+//   realtime: its own clock at the control rate, half a period after the
+//             controller's; each tick applies the newest command (a late one
+//             means the previous is held, as a servo-controller does).
+// It stops when the controller publishes TestState DONE or ABORTED, or when
+// commands stop arriving (the actuators then hold their last command).
+#include <cmath>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "common/clock.hpp"
+#include "common/node.hpp"
+#include "services/plant/plant_model.hpp"
+
+namespace marths::plant {
+namespace {
+
+PlantParams params_from(const TestDefinition& t) {
+  PlantParams p;
+  for (int i = 0; i < 6; ++i) {
+    const ActuatorConfig& a = t.plant.actuator[i];
+    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
+    p.specimen[i] = {t.plant.mass[i], t.plant.damping[i], t.plant.stiffness[i]};
+    p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
+    p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
+    p.ext[i] = {t.plant.ext.range[i], t.plant.ext.noise_std[i], t.plant.ext.bits};
+  }
+  p.seed = t.plant.seed;
+  return p;
+}
+
+class PlantNode {
+ public:
+  explicit PlantNode(Node& node)
+      : node_(node),
+        t_(node.test()),
+        plant_(params_from(t_), 1.0 / t_.control_rate_hz),
+        daq_writer_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
+        command_reader_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
+        state_reader_(node.participant(), node.state_topic, qos::state(t_.name)),
+        ws_(node.participant()) {
+    ws_.attach(command_reader_);
+    node.watch(daq_writer_, daq_stats_);
+    node.watch(command_reader_, command_stats_);
+    daq_.site = t_.site;
+    timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
+  }
+
+  int run() {
+    node_.start_status();
+    if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
+      node_.finish(marths_SERVICE_FAILED, {});
+      return 2;
+    }
+    publish_scan();  // the rest state, before any command (command_tick 0)
+    if (node_.mode() == Mode::lockstep) {
+      run_lockstep();
+    } else {
+      for (const std::string& w : rt::configure_current_thread(
+               {t_.realtime.priority, t_.realtime.plant_cpu, t_.realtime.lock_memory})) {
+        node_.event(marths_SEVERITY_WARNING, "realtime", w);
+      }
+      const auto period = static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz));
+      rt::PeriodicLoop loop(period, period / 2);
+      node_.watch_loop(loop);
+      last_command_ns_ = monotonic_ns();
+      loop.run([this](std::uint64_t cycle) noexcept { return tick_realtime(cycle); });
+    }
+    return report();
+  }
+
+ private:
+  void run_lockstep() {
+    std::int64_t last = monotonic_ns();
+    for (;;) {
+      bool got = false;
+      while (command_reader_.take(cmd_)) {
+        if (cmd_.site != t_.site) continue;
+        got = true;
+        apply(cmd_);
+      }
+      if (got) {
+        last = monotonic_ns();
+        continue;
+      }
+      if (finished()) return;
+      if (monotonic_ns() - last > timeout_ns_) {
+        lost_ = true;
+        return;
+      }
+      ws_.wait(DDS_MSECS(20));
+    }
+  }
+
+  bool tick_realtime(std::uint64_t cycle) noexcept {
+    bool fresh = false;
+    while (command_reader_.take(cmd_)) {
+      if (cmd_.site != t_.site) continue;
+      fresh = true;
+      note_command(cmd_);
+    }
+    if (fresh) last_command_ns_ = monotonic_ns();
+    else if (applied_tick_ > 0) ++held_ticks_;
+    plant_.step(held_strokes_);
+    publish_scan();
+    if ((cycle & 63) == 63 && finished()) return false;
+    if (monotonic_ns() - last_command_ns_ > timeout_ns_) {
+      lost_ = true;
+      return false;
+    }
+    return true;
+  }
+
+  void note_command(const marths_ActuatorCommand& c) noexcept {
+    command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    if (applied_tick_ > 0 && c.tick > applied_tick_ + 1) {
+      command_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(c.tick - applied_tick_ - 1),
+                                          std::memory_order_relaxed);
+    }
+    command_stats_.latency.add(wall_ns() - c.send_time_ns);
+    bool finite = true;
+    for (double s : c.stroke_cmd) finite = finite && std::isfinite(s);
+    if (!finite) {
+      ++rejected_;  // never move on a non-finite command: keep the last one
+      return;
+    }
+    for (int i = 0; i < 6; ++i) held_strokes_[i] = c.stroke_cmd[i];
+    applied_tick_ = c.tick;
+    applied_send_ns_ = c.send_time_ns;
+  }
+
+  void apply(const marths_ActuatorCommand& c) noexcept {
+    note_command(c);
+    plant_.step(held_strokes_);
+    publish_scan();
+  }
+
+  void publish_scan() noexcept {
+    plant_.measure(reading_);
+    daq_.tick = scan_++;
+    daq_.command_tick = applied_tick_;
+    daq_.command_send_time_ns = applied_send_ns_;
+    for (int i = 0; i < 6; ++i) {
+      daq_.stroke[i] = reading_.stroke[i];
+      daq_.force[i] = reading_.force[i];
+      daq_.ext[i] = reading_.ext[i];
+    }
+    daq_.send_time_ns = wall_ns();
+    if (daq_writer_.write(daq_)) daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    node_.set_progress(applied_tick_, 0);
+  }
+
+  bool finished() noexcept {
+    marths_TestState s;
+    while (state_reader_.take(s)) {
+      if (s.phase == marths_PHASE_DONE || s.phase == marths_PHASE_ABORTED) done_phase_ = s.phase;
+    }
+    return done_phase_ != 0 || node_.abort_requested();
+  }
+
+  int report() {
+    if (rejected_ > 0) {
+      node_.event(marths_SEVERITY_ERROR, "non_finite",
+                  fmt::format("{} commands with non-finite strokes were refused (last command held)", rejected_));
+    }
+    if (held_ticks_ > 0) {
+      node_.event(marths_SEVERITY_INFO, "held_ticks",
+                  fmt::format("{} plant ticks held the previous command (no new command in time)", held_ticks_));
+    }
+    if (lost_) {
+      node_.event(marths_SEVERITY_ERROR, "peer_lost",
+                  fmt::format("no ActuatorCommand for {:g} s: holding the last command and stopping",
+                              t_.qos.step_timeout_s));
+    }
+    const bool ok = !lost_ && done_phase_ == marths_PHASE_DONE;
+    node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_});
+    daq_writer_.unregister(daq_);
+    return ok ? 0 : 3;
+  }
+
+  Node& node_;
+  const TestDefinition& t_;
+  AxisPlant plant_;
+  dds::Writer<marths_DaqSample> daq_writer_;
+  dds::Reader<marths_ActuatorCommand> command_reader_;
+  dds::Reader<marths_TestState> state_reader_;
+  dds::WaitSet ws_;
+  EndpointStats daq_stats_, command_stats_;
+
+  marths_ActuatorCommand cmd_{};
+  marths_DaqSample daq_{};
+  DaqReading reading_{};
+  Vec6 held_strokes_{};
+  std::uint64_t scan_ = 0, applied_tick_ = 0, held_ticks_ = 0, rejected_ = 0;
+  std::int64_t applied_send_ns_ = 0, last_command_ns_ = 0, timeout_ns_ = 0;
+  int done_phase_ = 0;
+  bool lost_ = false;
+};
+
+}  // namespace
+}  // namespace marths::plant
+
+int main(int argc, char** argv) {
+  CLI::App app{"marths-plant: emulated servo-hydraulic actuators, specimen and DAQ"};
+  marths::NodeOptions options;
+  marths::add_node_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    marths::Node node("plant", options);
+    marths::plant::PlantNode p(node);
+    return p.run();
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "[marths-plant] error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per unit, named after it.
+function(marths_test name label)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    MARTHS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MARTHS_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
+  marths_warnings(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 30)
+endfunction()
+
+marths_test(test_ground_motion unit unit/test_ground_motion.cpp)
+target_link_libraries(test_ground_motion PRIVATE marths_common)
+
+marths_test(test_numsub_model unit unit/test_numsub_model.cpp)
+target_link_libraries(test_numsub_model PRIVATE marths_numsub_model)
+
+marths_test(test_plant_model unit unit/test_plant_model.cpp)
+target_link_libraries(test_plant_model PRIVATE marths_plant_model)
