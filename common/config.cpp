@@ -47,13 +47,20 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+// Keys given with --set, so that an unknown one is reported as such.
+std::set<std::string>& override_keys() {
+  static thread_local std::set<std::string> keys;
+  return keys;
+}
+
 // The strict reader of one YAML mapping: remembers which keys were read so
 // that finish() can name the unknown ones.
 class Fields {
  public:
   Fields(YAML::Node node, std::string path, const std::string& file)
       : node_(std::move(node)), path_(std::move(path)), file_(file) {
-    if (node_ && !node_.IsMap()) fail(path_, "must be a mapping of keys to values");
+    // "section:" with nothing after it is an empty section.
+    if (node_ && !node_.IsMap() && !node_.IsNull()) fail(path_, "must be a mapping of keys to values", node_);
   }
 
   bool has(const std::string& key) const { return node_ && node_[key]; }
@@ -69,7 +76,10 @@ class Fields {
 
   YAML::Node raw(const std::string& key) {
     used_.insert(key);
-    return node_ ? node_[key] : YAML::Node();
+    // Const lookup: a non-const operator[] would insert the missing key.
+    const YAML::Node& n = node_;
+    if (!n || !n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    return n[key];
   }
 
   Fields sub(const std::string& key) { return Fields(raw(key), field(key), file_); }
@@ -167,12 +177,15 @@ class Fields {
 
   // Every key present must have been read.
   void finish() const {
-    if (!node_) return;
+    if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
       const std::string key = kv.first.as<std::string>();
       if (!used_.count(key)) {
-        fail(field(key), fmt::format("unknown key (known here: {})", fmt::join(used_, ", ")),
-             kv.first);
+        const bool from_set = override_keys().count(field(key)) > 0;
+        fail(field(key),
+             fmt::format("unknown key{} (known here: {})", from_set ? ", given with --set" : "",
+                         fmt::join(used_, ", ")),
+             from_set ? YAML::Node() : kv.first);
       }
     }
   }
@@ -221,6 +234,7 @@ void apply_override(YAML::Node root, const std::string& assignment) {
     throw ConfigError(fmt::format("--set '{}': value is not valid YAML: {}", assignment, e.msg));
   }
   chain.back()[parts.back()] = parsed;
+  override_keys().insert(key);
 }
 
 int parse_direction(Fields& f, const std::string& key) {
@@ -288,6 +302,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     throw ConfigError(fmt::format("{}:{}: malformed YAML: {}", fname, e.mark.line + 1, e.msg));
   }
   if (!root || !root.IsMap()) throw ConfigError(fmt::format("{}: the test definition must be a YAML mapping", fname));
+  override_keys().clear();
   for (const std::string& o : overrides) apply_override(root, o);
 
   TestDefinition t;
@@ -347,7 +362,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     // Paper Table 1 stroke capacities of the 1/5-scale LBCB actuators.
     t.controller.stroke_limit = f.array6("stroke_limit", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
                                          "pose", 0.0, 10.0, true);
-    t.controller.target_late_hold = static_cast<int>(f.integer("target_late_hold", 8, 1, 100000));
+    t.controller.target_late_hold = static_cast<int>(f.integer("target_late_hold", 128, 1, 10000000));
     f.finish();
   }
   {
@@ -404,6 +419,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.realtime.priority = static_cast<int>(f.integer("priority", 80, 0, 99));
     t.realtime.controller_cpu = static_cast<int>(f.integer("controller_cpu", 1, -1, 1023));
     t.realtime.plant_cpu = static_cast<int>(f.integer("plant_cpu", 1, -1, 1023));
+    t.realtime.numsub_cpu = static_cast<int>(f.integer("numsub_cpu", -1, -1, 1023));
     t.realtime.lock_memory = f.boolean("lock_memory", true);
     f.finish();
   }

@@ -61,7 +61,7 @@ struct TestDefinition {
   struct Controller {
     std::string compensation = "none";
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock
-    int target_late_hold = 8;  // consecutive late targets before holding (realtime)
+    int target_late_hold = 128;  // control ticks held at an interval's end waiting for its Target before stopping (realtime)
   } controller;
 
   struct Plant {
@@ -82,6 +82,7 @@ struct TestDefinition {
     int priority = 80;
     int controller_cpu = 1;
     int plant_cpu = 1;
+    int numsub_cpu = -1;        // -1: not pinned
     bool lock_memory = true;
   } realtime;
 

@@ -19,3 +19,22 @@ target_link_libraries(test_numsub_model PRIVATE marths_numsub_model)
 
 marths_test(test_plant_model unit unit/test_plant_model.cpp)
 target_link_libraries(test_plant_model PRIVATE marths_plant_model)
+
+marths_test(test_config unit unit/test_config.cpp)
+target_link_libraries(test_config PRIVATE marths_common)
+
+marths_test(test_metrics unit unit/test_metrics.cpp)
+target_link_libraries(test_metrics PRIVATE marths_common)
+
+marths_test(test_controller_model unit unit/test_controller_model.cpp)
+target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
+
+marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
+target_link_libraries(test_rt_loop PRIVATE marths_common)
+
+# Real Cyclone DDS participants on loopback, one domain per test.
+marths_test(test_dds_qos dds integration/test_dds_qos.cpp)
+target_link_libraries(test_dds_qos PRIVATE marths_common)
+
+marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
+add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant)

@@ -60,4 +60,5 @@ realtime:
   priority: 80                     # SCHED_FIFO, when allowed
   controller_cpu: 1                # controller and plant talk every tick:
   plant_cpu: 1                     # keep them on one core
+  numsub_cpu: -1                   # -1: not pinned
   lock_memory: true

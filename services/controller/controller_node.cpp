@@ -257,7 +257,10 @@ class Controller {
         target_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(s.step - last_target_step_ - 1),
                                            std::memory_order_relaxed);
       }
-      target_stats_.latency.add(wall_ns() - s.send_time_ns);
+      // Restoring(k) out -> Target(k+1) in: numsub's turnaround, a round trip.
+      if (s.step == restoring_.step + 1 && restoring_.send_time_ns != 0) {
+        target_stats_.latency.add(wall_ns() - restoring_.send_time_ns);
+      }
       last_target_step_ = s.step;
       n_steps_ = s.last_step;
       have_target_ = true;

@@ -21,6 +21,7 @@
 
 #include "common/clock.hpp"
 #include "common/dds.hpp"
+#include "common/ground_motion.hpp"
 #include "common/metrics.hpp"
 #include "common/node.hpp"
 #include "common/qos.hpp"
@@ -93,6 +94,13 @@ const char* state_name(marths_ServiceState s) {
 int run(const RunOptions& o) {
   const TestDefinition t = load_test(o.test, o.sets);
   const Mode mode = parse_mode(o.mode);
+  // Check the record here, before any service starts, so a bad file is
+  // reported once and clearly.
+  const GroundMotion gm = load_ground_motion(t.ground_motion.file, t.ground_motion.scale);
+  if (mode == Mode::realtime && t.ticks_per_step() < 2) {
+    throw ConfigError(fmt::format("{}: realtime mode needs rates.control >= 2 x rates.simulation (got {:g} and {:g} Hz)",
+                                  t.file.string(), t.control_rate_hz, t.sim_rate_hz));
+  }
   std::filesystem::create_directories(o.out);
   const std::filesystem::path resolved = std::filesystem::absolute(o.out) / "test.yaml";
   {

@@ -215,12 +215,11 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
       for (std::uint32_t i = 0; i < st.n_endpoints && i < 8; ++i) {
         const marths_EndpointCounters& c = st.endpoints[i];
         if (c.is_writer || c.latency_max_ns == 0) continue;
-        // DaqSample at the controller and Restoring at numsub echo the
-        // sender's own timestamp: true round trips. Others are one way and
-        // only meaningful on one host or with synchronised clocks.
+        // At the controller, DaqSample (command out -> scan in) and Target
+        // (Restoring out -> next Target in) are round trips on one clock.
+        // Others are one way: meaningful on one host or with synchronised clocks.
         const std::string key = topic_key(c.topic);
-        const bool round_trip = (std::string(name) == "controller" && key == "DaqSample") ||
-                                (std::string(name) == "numsub" && key == "Restoring");
+        const bool round_trip = std::string(name) == "controller" && (key == "DaqSample" || key == "Target");
         lat += fmt::format("{}\"{}/{}\": {{\"kind\": \"{}\", \"p50_us\": {:.1f}, \"p99_us\": {:.1f}, \"max_us\": {:.1f}}}",
                            first ? "" : ", ", name, key, round_trip ? "round_trip" : "one_way",
                            static_cast<double>(c.latency_p50_ns) / 1e3, static_cast<double>(c.latency_p99_ns) / 1e3,

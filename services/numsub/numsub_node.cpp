@@ -80,6 +80,13 @@ int run(Node& node) {
     if (target_writer.write(target)) target_stats.samples.fetch_add(1, std::memory_order_relaxed);
   };
 
+  if (node.mode() == Mode::realtime) {
+    // Below the controller and plant: they must never wait for numsub.
+    for (const std::string& w : rt::configure_current_thread(
+             {std::max(0, t.realtime.priority - 10), t.realtime.numsub_cpu, t.realtime.lock_memory})) {
+      node.event(marths_SEVERITY_WARNING, "realtime", w);
+    }
+  }
   publish(0);
   const auto timeout = static_cast<dds_duration_t>(t.qos.step_timeout_s * 1e9);
   std::uint64_t k = 0;
@@ -94,7 +101,7 @@ int run(Node& node) {
         if (rest.step < k) continue;
         restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
         if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
-        restoring_stats.latency.add(wall_ns() - rest.target_send_time_ns);
+        restoring_stats.latency.add(wall_ns() - rest.send_time_ns);
         got = true;
         break;
       }

@@ -1,0 +1,144 @@
+// The paper example end to end over real DDS: `marths run` starts numsub,
+// controller and plant as processes on loopback, each run in its own domain.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+namespace {
+
+const std::string kBin = MARTHS_BIN_DIR;
+const std::string kExample = std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml";
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = kBin + "/marths run " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The value of a top-level number in summary.json (a small, fixed format).
+double number(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
+  std::smatch m;
+  if (!std::regex_search(json, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / (name + "_" + std::to_string(getpid()));
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+TEST(EndToEnd, PaperExampleLockstep) {
+  const auto out = fresh_dir("marths_e2e_lockstep");
+  const Result r = run(kExample + " --out " + out.string() + " --mode lockstep --no-progress --set test.domain_id=51");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string s = read_file(out / "summary.json");
+  const double planned = number(s, "steps_planned");
+  EXPECT_EQ(number(s, "steps_completed"), planned);
+  // RSN6 El Centro: 5372 points at 0.01 s = 53.71 s at 1024 Hz, plus step 0.
+  EXPECT_EQ(planned, std::floor(53.71 * 1024 + 1e-9) + 1);
+  // The uncompensated band of the issue (paper: 9.1429 %).
+  const double rms = number(s, "rms_error_pct");
+  EXPECT_GE(rms, 7.0);
+  EXPECT_LE(rms, 12.0);
+  // The emulated actuator lags by about 14.4 ms at 1 Hz (its transfer function).
+  const double j1 = number(s, "j1_delay_ms");
+  EXPECT_GT(j1, 12.0);
+  EXPECT_LT(j1, 17.0);
+  EXPECT_NE(s.find("\"mode\": \"lockstep\""), std::string::npos);
+  // Lockstep is reliable end to end: nothing lost, no index gaps.
+  EXPECT_NE(s.find("\"Target\": {\"offered\": 0, \"requested\": 0, \"samples_written\""), std::string::npos) << s;
+  EXPECT_NE(s.find("\"index_gaps\": {\"ActuatorCommand\": 0, \"DaqSample\": 0, \"Restoring\": 0, \"Target\": 0}"),
+            std::string::npos) << s;
+
+  // timeseries.csv: a header and one row per step, recomputed here.
+  std::ifstream csv(out / "timeseries.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("t,x_target_0,", 0), 0u) << header;
+  double num = 0, den = 0;
+  std::size_t rows = 0;
+  for (std::string line; std::getline(csv, line); ++rows) {
+    std::stringstream ls(line);
+    std::vector<double> v;
+    for (std::string cell; std::getline(ls, cell, ',');) v.push_back(std::stod(cell));
+    ASSERT_EQ(v.size(), 19u);
+    num += (v[7] - v[1]) * (v[7] - v[1]);
+    den += v[1] * v[1];
+  }
+  EXPECT_EQ(static_cast<double>(rows), planned);
+  EXPECT_NEAR(std::sqrt(num / den) * 100, rms, 1e-3);
+
+  // And independently with numpy, where Debian's python3-numpy is there.
+  if (std::system("/usr/bin/python3 -c 'import numpy' 2>/dev/null") == 0) {
+    const std::string check = "/usr/bin/python3 " + std::string(MARTHS_SOURCE_DIR) +
+                              "/tests/integration/check_run.py " + out.string();
+    EXPECT_EQ(std::system(check.c_str()), 0);
+  }
+  std::filesystem::remove_all(out);
+}
+
+TEST(EndToEnd, RealtimeShortRunCompletes) {
+  // Timing is not asserted here (BENCHMARKS.md has the numbers); only that
+  // the realtime loop runs the test to the end and reports its loop.
+  const auto out = fresh_dir("marths_e2e_realtime");
+  const Result r = run(kExample + " --out " + out.string() +
+                       " --mode realtime --no-progress --set test.domain_id=52 --set test.duration=3"
+                       " --set rates.control=2048 --set controller.target_late_hold=1000000");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string s = read_file(out / "summary.json");
+  EXPECT_EQ(number(s, "steps_completed"), number(s, "steps_planned"));
+  EXPECT_EQ(number(s, "steps_planned"), 3 * 1024 + 1);
+  EXPECT_NE(s.find("\"loops\": {\"controller\": {\"cycles\""), std::string::npos) << s;
+  std::filesystem::remove_all(out);
+}
+
+TEST(EndToEnd, BadInputStopsBeforeAnythingStarts) {
+  const auto out = fresh_dir("marths_e2e_bad");
+  Result r = run(kExample + " --out " + out.string() + " --set structure.stifness=1");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("structure.stifness"), std::string::npos) << r.output;
+
+  // A truncated record: the error names the file and what is missing.
+  std::filesystem::create_directories(out);
+  const auto at2 = out / "short.AT2";
+  {
+    std::ifstream in(std::string(MARTHS_DATA_DIR) + "/ground_motions/I-ELC180.AT2");
+    std::ofstream o(at2);
+    std::string line;
+    for (int i = 0; i < 30 && std::getline(in, line); ++i) o << line << "\n";
+  }
+  r = run(kExample + " --out " + out.string() + " --set ground_motion.file=" + at2.string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("short.AT2"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("marths-numsub"), std::string::npos) << "no service should have started:\n" << r.output;
+  std::filesystem::remove_all(out);
+}
+
+}  // namespace

@@ -1,0 +1,126 @@
+// Test definitions: units, strict keys, --set overrides, and messages that
+// name the file, the field and the value.
+#include "common/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include <unistd.h>
+
+namespace marths {
+namespace {
+
+const std::filesystem::path kExample = std::filesystem::path(MARTHS_SOURCE_DIR) / "deploy/examples/paper-sdof.yaml";
+
+// Writes a YAML beside the data folder so that relative record paths work.
+class TempYaml {
+ public:
+  explicit TempYaml(const std::string& text) {
+    dir_ = std::filesystem::temp_directory_path() / ("marths_cfg_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir_);
+    path_ = dir_ / "t.yaml";
+    std::ofstream(path_) << text;
+  }
+  ~TempYaml() { std::filesystem::remove_all(dir_); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path dir_, path_;
+};
+
+std::string minimal(const std::string& extra = "") {
+  return std::string("test: {name: t1}\nground_motion: {file: ") + MARTHS_DATA_DIR +
+         "/ground_motions/I-ELC180.AT2, scale: 0.03}\n" + extra;
+}
+
+std::string error_of(const std::filesystem::path& p, const std::vector<std::string>& sets = {}) {
+  try {
+    load_test(p, sets);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, PaperExampleInSi) {
+  const TestDefinition t = load_test(kExample);
+  EXPECT_EQ(t.name, "paper-sdof");
+  EXPECT_DOUBLE_EQ(t.structure.stiffness, 19902.6);          // 19.9026 N/mm
+  EXPECT_DOUBLE_EQ(t.structure.damping_ratio, 0.05);         // 5 %
+  EXPECT_DOUBLE_EQ(t.ground_motion.scale, 0.03);             // 3 %
+  EXPECT_EQ(t.ground_motion.direction, 0);
+  EXPECT_EQ(t.ticks_per_step(), 4);
+  EXPECT_DOUBLE_EQ(t.controller.stroke_limit[0], 0.0508);    // 50.8 mm
+  EXPECT_NEAR(t.controller.stroke_limit[3], 16.0 * M_PI / 180.0, 1e-15);  // 16 deg
+  EXPECT_DOUBLE_EQ(t.plant.force.range[3], 1130.0);          // 1.13 kN m
+  EXPECT_TRUE(std::filesystem::exists(t.ground_motion.file));
+  EXPECT_NE(t.hash, 0u);
+}
+
+TEST(Config, QuantityUnits) {
+  EXPECT_DOUBLE_EQ(parse_quantity("19.9026 N/mm", "stiffness", "f"), 19902.6);
+  EXPECT_DOUBLE_EQ(parse_quantity("2 in", "length", "f"), 0.0508);
+  EXPECT_DOUBLE_EQ(parse_quantity("4096", "frequency", "f"), 4096.0);
+  EXPECT_DOUBLE_EQ(parse_quantity("3 %", "ratio", "f"), 0.03);
+  EXPECT_THROW(parse_quantity("1 kg", "stiffness", "f"), ConfigError);
+  EXPECT_THROW(parse_quantity("fast", "frequency", "f"), ConfigError);
+  EXPECT_THROW(parse_quantity("nan", "length", "f"), ConfigError);
+}
+
+TEST(Config, SetOverridesAndChangesTheHash) {
+  const TestDefinition a = load_test(kExample);
+  const TestDefinition b = load_test(kExample, {"ground_motion.scale=0.05", "rates.control=2048 Hz"});
+  EXPECT_DOUBLE_EQ(b.ground_motion.scale, 0.05);
+  EXPECT_DOUBLE_EQ(b.control_rate_hz, 2048.0);
+  EXPECT_NE(a.hash, b.hash);
+  const TestDefinition c = load_test(kExample, {"ground_motion.file=" + std::string(MARTHS_DATA_DIR) +
+                                                    "/ground_motions/I-ELC180.AT2"});
+  EXPECT_EQ(c.ground_motion.file.filename(), "I-ELC180.AT2");
+}
+
+TEST(Config, UnknownKeysAreErrors) {
+  std::string e = error_of(kExample, {"structure.stifness=1"});
+  EXPECT_NE(e.find("structure.stifness"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+  EXPECT_NE(e.find("--set"), std::string::npos) << e;
+  TempYaml y(minimal("plant: {specimen: {mas: 3}}\n"));
+  e = error_of(y.path());
+  EXPECT_NE(e.find("plant.specimen.mas"), std::string::npos) << e;
+  EXPECT_NE(e.find(":3:"), std::string::npos) << "line number expected: " << e;
+}
+
+TEST(Config, BadValuesNameFieldAndValue) {
+  std::string e = error_of(kExample, {"structure.damping_ratio=150 %"});
+  EXPECT_NE(e.find("structure.damping_ratio"), std::string::npos) << e;
+  EXPECT_NE(e.find("1.5"), std::string::npos) << e;
+  e = error_of(kExample, {"structure.stiffness=19 kg"});
+  EXPECT_NE(e.find("unit 'kg'"), std::string::npos) << e;
+  e = error_of(kExample, {"rates.control=3000 Hz"});
+  EXPECT_NE(e.find("integer multiple"), std::string::npos) << e;
+  e = error_of(kExample, {"ground_motion.direction=w"});
+  EXPECT_NE(e.find("'w'"), std::string::npos) << e;
+  e = error_of(kExample, {"ground_motion.file=/nonexistent.AT2"});
+  EXPECT_NE(e.find("/nonexistent.AT2"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.stroke_limit=[1 mm, 2 mm]"});
+  EXPECT_NE(e.find("list of 6"), std::string::npos) << e;
+  e = error_of(kExample, {"scale"});
+  EXPECT_NE(e.find("key.path=value"), std::string::npos) << e;
+}
+
+TEST(Config, MalformedYamlGivesLine) {
+  TempYaml y("test: {name: t1}\nrates: [1, 2\n");
+  const std::string e = error_of(y.path());
+  EXPECT_NE(e.find("malformed YAML"), std::string::npos) << e;
+  EXPECT_NE(e.find("t.yaml"), std::string::npos) << e;
+}
+
+TEST(Config, MissingFileAndRequiredFields) {
+  EXPECT_NE(error_of("/no/such/test.yaml").find("cannot open"), std::string::npos);
+  TempYaml y("test: {name: t1}\n");
+  EXPECT_NE(error_of(y.path()).find("ground_motion.file"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace marths

@@ -1,0 +1,59 @@
+#include "services/controller/controller_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+namespace marths::controller {
+namespace {
+
+StepTarget target(std::uint64_t k, double x, double v = 0.0, double a = 0.0) {
+  StepTarget s;
+  s.step = k;
+  s.x[0] = x;
+  s.v[0] = v;
+  s.a[0] = a;
+  return s;
+}
+
+TEST(TargetInterpolator, LinearBetweenStepsReachingTheEnd) {
+  TargetInterpolator ip(4, 1.0 / 1024.0);
+  ip.begin(target(0, 1.0));
+  ip.set_next(target(1, 2.0));
+  Vec6 x{};
+  const double expected[] = {1.25, 1.5, 1.75, 2.0};
+  for (int j = 1; j <= 4; ++j) {
+    ip.command(j, x);
+    EXPECT_DOUBLE_EQ(x[0], expected[j - 1]);
+    EXPECT_DOUBLE_EQ(x[1], 0.0);
+  }
+}
+
+TEST(TargetInterpolator, PredictsWithTaylorUntilTheTargetArrives) {
+  const double dt = 1.0 / 1024.0;
+  TargetInterpolator ip(4, dt);
+  ip.begin(target(5, 1e-3, 0.02, -0.5));
+  EXPECT_FALSE(ip.has_next());
+  Vec6 x{};
+  ip.command(2, x);
+  const double tau = 0.5 * dt;
+  EXPECT_NEAR(x[0], 1e-3 + 0.02 * tau - 0.25 * tau * tau, 1e-18);
+  ip.set_next(target(6, 1.1e-3));
+  ip.command(2, x);  // corrected as soon as it is there
+  EXPECT_NEAR(x[0], 1.05e-3, 1e-18);
+}
+
+TEST(Limits, NeverPassesABreachOrNonFinite) {
+  const Vec6 limit{0.05, 0.025, 0.025, 0.2, 0.2, 0.2};
+  int index = 0;
+  EXPECT_EQ(check_strokes(Vec6{0.01, 0, 0, 0, 0, 0}, limit, index), LimitCheck::ok);
+  EXPECT_EQ(index, -1);
+  EXPECT_EQ(check_strokes(Vec6{0.0, 0.026, 0, 0, 0, 0}, limit, index), LimitCheck::stroke_limit);
+  EXPECT_EQ(index, 1);
+  EXPECT_EQ(check_strokes(Vec6{0, 0, 0, std::numeric_limits<double>::quiet_NaN(), 0, 0}, limit, index),
+            LimitCheck::non_finite);
+  EXPECT_EQ(index, 3);
+}
+
+}  // namespace
+}  // namespace marths::controller
