@@ -241,6 +241,8 @@ bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
 
 void Node::finish(marths_ServiceState final_state, const std::vector<const dds::WriterBase*>& flush) {
   set_state(final_state);
+  log(fmt::format("{} after {} of {}", final_state == marths_SERVICE_DONE ? "done" : "stopped",
+                  progress_.load(), total_.load()));
   stop_status_.store(true);
   if (status_thread_.joinable()) status_thread_.join();
   publish_status();

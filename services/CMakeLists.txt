@@ -24,7 +24,7 @@ add_executable(marths-plant plant/plant_node.cpp)
 target_link_libraries(marths-plant PRIVATE marths_common marths_plant_model)
 marths_warnings(marths-plant)
 
-add_executable(marths launcher/main.cpp launcher/run.cpp launcher/summary.cpp)
+add_executable(marths launcher/main.cpp launcher/run.cpp launcher/summary.cpp launcher/ctl.cpp)
 target_link_libraries(marths PRIVATE marths_common)
 marths_warnings(marths)
 

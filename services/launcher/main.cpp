@@ -1,11 +1,13 @@
 // marths: the operator's command. Subcommands:
 //   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...]
+//   marths ctl start|abort --test TEST.yaml
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include "common/config.hpp"
+#include "services/launcher/ctl.hpp"
 #include "services/launcher/run.hpp"
 
 int main(int argc, char** argv) {
@@ -22,9 +24,18 @@ int main(int argc, char** argv) {
                       "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
   run_cmd->add_flag("!--no-progress", run.progress, "do not print progress lines");
 
+  marths::launcher::CtlOptions ctl;
+  CLI::App* ctl_cmd = app.add_subcommand("ctl", "send TestControl to services started by hand");
+  ctl_cmd->add_option("command", ctl.command, "start | abort")->required()->check(CLI::IsMember({"start", "abort"}));
+  ctl_cmd->add_option("--test", ctl.test, "test definition (YAML), the same the services loaded")->required();
+  ctl_cmd->add_option("--set", ctl.sets, "the same --set the services were given");
+  ctl_cmd->add_option("--dds-config", ctl.dds_config, "as for the services");
+  ctl_cmd->add_option("--wait", ctl.wait_s, "start: seconds to wait for every service to be READY");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
+    if (*ctl_cmd) return marths::launcher::ctl(ctl);
   } catch (const std::exception& e) {
     fmt::print(stderr, "marths: error: {}\n", e.what());
     return 2;

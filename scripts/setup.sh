@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs what marths needs on Debian 12 (bookworm), all from Debian's
+# packages, and builds it into build/. Safe to run again: it installs only
+# what is missing and rebuilds incrementally.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  build-essential cmake pkg-config
+  cyclonedds-dev cyclonedds-tools          # DDS C API, idlc, ddsperf
+  libsundials-dev                          # ARKODE / CVODE 6.4
+  libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev
+  libgtest-dev                             # tests
+  python3-numpy python3-scipy              # independent checks in tests
+  rt-tests                                 # cyclictest, for the benchmarks
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build build -j"$(nproc)"

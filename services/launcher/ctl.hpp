@@ -1,0 +1,20 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace marths::launcher {
+
+struct CtlOptions {
+  std::string command;             // start | abort
+  std::string test;
+  std::vector<std::string> sets;
+  std::string dds_config = "auto";
+  double wait_s = 20.0;            // start: how long to wait for READY services
+};
+
+// Sends a TestControl command for the test. `start` first waits until
+// numsub, controller and plant report READY with the same definition hash.
+int ctl(const CtlOptions& options);
+
+}  // namespace marths::launcher
