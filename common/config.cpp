@@ -362,7 +362,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     // Paper Table 1 stroke capacities of the 1/5-scale LBCB actuators.
     t.controller.stroke_limit = f.array6("stroke_limit", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
                                          "pose", 0.0, 10.0, true);
-    t.controller.target_late_hold = static_cast<int>(f.integer("target_late_hold", 128, 1, 10000000));
+    t.controller.target_late_hold_s = f.number("target_late_hold", 0.1, "time", 0.0, 3600.0, true);
     f.finish();
   }
   {

@@ -61,7 +61,9 @@ struct TestDefinition {
   struct Controller {
     std::string compensation = "none";
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock
-    int target_late_hold = 128;  // control ticks held at an interval's end waiting for its Target before stopping (realtime)
+    // Realtime: how long the loop may hold at an interval's end waiting for its
+    // Target (event-driven slow-down) before it stops the test.
+    double target_late_hold_s = 0.1;
   } controller;
 
   struct Plant {

@@ -31,12 +31,12 @@ void add_node_options(CLI::App& app, NodeOptions& o) {
                  "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
 }
 
-std::string resolve_dds_config(const std::string& choice) {
+std::string resolve_dds_config(const std::string& choice, int recv_priority) {
   if (choice == "env") return {};
-  if (choice == "loopback") return qos::loopback_config();
+  if (choice == "loopback") return qos::loopback_config(recv_priority);
   if (choice == "auto") {
     const char* uri = std::getenv("CYCLONEDDS_URI");
-    return (uri && *uri) ? std::string() : qos::loopback_config();
+    return (uri && *uri) ? std::string() : qos::loopback_config(recv_priority);
   }
   std::ifstream in(choice);
   if (!in) throw ConfigError(fmt::format("--dds-config '{}': cannot open", choice));
@@ -45,11 +45,21 @@ std::string resolve_dds_config(const std::string& choice) {
   return ss.str();
 }
 
+namespace {
+// Just below the loop threads, so that a sample is delivered as soon as the
+// loop sleeps; only where SCHED_FIFO is allowed (Cyclone fails otherwise).
+int dds_recv_priority(Mode mode, const TestDefinition& t) {
+  if (mode != Mode::realtime || t.realtime.priority < 10 || !rt::fifo_allowed()) return 0;
+  return t.realtime.priority - 5;
+}
+}  // namespace
+
 Node::Node(std::string service, const NodeOptions& options)
     : service_(std::move(service)),
       test_(load_test(options.test, options.sets)),
       mode_(parse_mode(options.mode)),
-      domain_(static_cast<dds_domainid_t>(test_.domain_id), resolve_dds_config(options.dds_config)),
+      domain_(static_cast<dds_domainid_t>(test_.domain_id),
+              resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_))),
       participant_(static_cast<dds_domainid_t>(test_.domain_id)),
       target_topic(participant_, topic::kTarget),
       restoring_topic(participant_, topic::kRestoring),

@@ -45,7 +45,9 @@ void add_node_options(CLI::App& app, NodeOptions& o);
 // Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,
 // else the built-in loopback configuration (a test never touches the network
 // unless told to); "env" means CYCLONEDDS_URI or Cyclone's defaults.
-std::string resolve_dds_config(const std::string& choice);
+// In realtime mode the built-in loopback configuration also runs Cyclone's
+// receive thread SCHED_FIFO at `recv_priority` (0: normal scheduling).
+std::string resolve_dds_config(const std::string& choice, int recv_priority = 0);
 
 // Counters of one endpoint that the service updates itself (real-time safe:
 // relaxed atomics), besides the DDS statuses read by the status thread.

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
 namespace marths::qos {
 namespace {
 
@@ -75,7 +77,19 @@ dds::Qos partition_only(const std::string& partition) {
   return q;
 }
 
-std::string loopback_config() {
+std::string loopback_config(int recv_priority) {
+  std::string threads;
+  if (recv_priority > 1) {
+    threads = fmt::format(
+        // A larger socket buffer: with Cyclone's default, loopback drops
+        // packets in bursts and reliable repair stalls delivery for ~40 ms.
+        "<Internal><MultipleReceiveThreads>false</MultipleReceiveThreads>"
+        "<SocketReceiveBufferSize min=\"8MB\"/>"
+        "<HeartbeatInterval min=\"1ms\" minsched=\"1ms\">5ms</HeartbeatInterval></Internal>"
+        "<Threads><Thread Name=\"recv\"><Scheduling><Class>realtime</Class><Priority>{}</Priority></Scheduling></Thread>"
+        "<Thread Name=\"tev\"><Scheduling><Class>realtime</Class><Priority>{}</Priority></Scheduling></Thread></Threads>",
+        recv_priority, recv_priority - 1);
+  }
   // No multicast on lo: unicast discovery to the local participant ports.
   return R"(<CycloneDDS><Domain id="any">
   <General>
@@ -86,7 +100,7 @@ std::string loopback_config() {
     <ParticipantIndex>auto</ParticipantIndex>
     <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
     <Peers><Peer Address="127.0.0.1"/></Peers>
-  </Discovery>
+  </Discovery>)" + threads + R"(
 </Domain></CycloneDDS>)";
 }
 

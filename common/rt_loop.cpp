@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -45,6 +46,17 @@ std::vector<std::string> configure_current_thread(const ThreadOptions& o) {
     }
   }
   return warnings;
+}
+
+bool fifo_allowed() {
+  bool ok = false;
+  std::thread probe([&ok] {
+    sched_param sp{};
+    sp.sched_priority = 1;
+    ok = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+  });
+  probe.join();
+  return ok;
 }
 
 PeriodicLoop::PeriodicLoop(std::int64_t period_ns, std::int64_t phase_ns)

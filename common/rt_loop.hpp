@@ -28,6 +28,9 @@ struct ThreadOptions {
 // node can say clearly that it runs without real-time guarantees.
 std::vector<std::string> configure_current_thread(const ThreadOptions& options);
 
+// Whether this process may use SCHED_FIFO (tried on a short-lived thread).
+bool fifo_allowed();
+
 class PeriodicLoop {
  public:
   // The loop wakes at t = n * period + phase on CLOCK_MONOTONIC, so that two

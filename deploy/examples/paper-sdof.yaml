@@ -27,6 +27,7 @@ structure:
 
 controller:
   compensation: none               # x_cmd = x_target
+  target_late_hold: 100 ms         # realtime: longest hold waiting for a late Target
   # Paper Table 1 capacities: x 50.8 mm, y and z 25.4 mm, rotations 16/12/12 deg.
   stroke_limit: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
 

@@ -71,6 +71,7 @@ class Controller {
     node.watch(target_reader_, target_stats_);
     node.watch(daq_reader_, daq_stats_);
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
+    max_held_ticks_ = std::max(1, static_cast<int>(std::lround(t_.controller.target_late_hold_s * t_.control_rate_hz)));
     if (node.mode() == Mode::realtime && n_ < 2) {
       throw ConfigError(fmt::format(
           "{}: rates.control ({:g} Hz) must be at least twice rates.simulation ({:g} Hz) in realtime "
@@ -131,7 +132,11 @@ class Controller {
   // Real-time safe when blocking is false.
   bool tick(bool blocking) noexcept {
     // read: the scan that answers the previous command.
-    if (!read_daq(tick_ - 1, blocking)) return false;
+    switch (read_daq(tick_ - 1, blocking)) {
+      case Daq::ok: break;
+      case Daq::none: return true;  // no scan yet: nothing to measure, command nothing
+      case Daq::lost: return false;
+    }
     const Vec6 ext = to_vec(daq_.ext);
     if (!kin_.forward(ext, x_meas_)) {
       stop_ = Stop::fk_failed;
@@ -192,7 +197,7 @@ class Controller {
       restoring_sent_ = false;
       late_counted_ = false;
       held_ticks_ = 0;
-    } else if (++held_ticks_ > t_.controller.target_late_hold) {
+    } else if (++held_ticks_ > max_held_ticks_) {
       stop_ = Stop::late_hold;
       return false;
     }
@@ -205,7 +210,9 @@ class Controller {
     return v;
   }
 
-  bool read_daq(std::uint64_t expected_command, bool blocking) noexcept {
+  enum class Daq { ok, none, lost };
+
+  Daq read_daq(std::uint64_t expected_command, bool blocking) noexcept {
     const std::int64_t start = blocking ? monotonic_ns() : 0;
     for (;;) {
       marths_DaqSample s;
@@ -222,30 +229,26 @@ class Controller {
         daq_ = s;
         have_daq_ = true;
       }
-      if (have_daq_ && daq_.command_tick >= expected_command) return true;
+      if (have_daq_ && daq_.command_tick >= expected_command) return Daq::ok;
       if (!blocking) {
-        if (!have_daq_) {
-          // No scan at all yet: nothing to measure, hold this tick.
-          return false_if_waited_too_long();
+        if (have_daq_) {
+          ++stale_daq_;
+          return Daq::ok;
         }
-        ++stale_daq_;
-        return true;
+        if (static_cast<double>(++no_daq_ticks_) * 1e9 / t_.control_rate_hz > static_cast<double>(timeout_ns_)) {
+          stop_ = Stop::peer_lost;
+          lost_topic_ = "DaqSample";
+          return Daq::lost;
+        }
+        return Daq::none;
       }
       if (monotonic_ns() - start > timeout_ns_) {
         stop_ = Stop::peer_lost;
         lost_topic_ = "DaqSample";
-        return false;
+        return Daq::lost;
       }
       daq_ws_.wait(DDS_MSECS(50));
     }
-  }
-
-  bool false_if_waited_too_long() noexcept {
-    if (static_cast<double>(++no_daq_ticks_) * 1e9 / t_.control_rate_hz > static_cast<double>(timeout_ns_)) {
-      stop_ = Stop::peer_lost;
-      lost_topic_ = "DaqSample";
-    }
-    return false;
   }
 
   void drain_targets() noexcept {
@@ -346,6 +349,10 @@ class Controller {
     } else if (stop_ == Stop::peer_lost) {
       reason = fmt::format("no {} within {:g} s", lost_topic_, t_.qos.step_timeout_s);
       node_.event(marths_SEVERITY_ERROR, "peer_lost", reason, k_);
+    } else if (stop_ == Stop::late_hold) {
+      reason = fmt::format("{}: no Target({}) after {} held ticks (last Target seen: {}, last Restoring sent: {})",
+                           reason, k_ + 1, held_ticks_, last_target_step_, restoring_.step);
+      node_.event(marths_SEVERITY_ERROR, "late_hold", reason, k_);
     } else if (!ok) {
       node_.event(marths_SEVERITY_ERROR, "stopped", reason, k_);
     }
@@ -388,7 +395,7 @@ class Controller {
   std::uint64_t k_ = 0, tick_ = 1;
   int j_ = 1;
   bool restoring_sent_ = false, late_counted_ = false;
-  int held_ticks_ = 0;
+  int held_ticks_ = 0, max_held_ticks_ = 1;
   Vec6 x_meas_{}, r_meas_{}, x_cmd_{}, strokes_{};
   Stop stop_ = Stop::none;
   int stop_index_ = -1;

@@ -48,6 +48,8 @@ int run(Node& node) {
                                            node.loop_qos(t.sim_rate_hz, 1024));
   dds::Reader<marths_Restoring> restoring_reader(node.participant(), node.restoring_topic,
                                                  node.loop_qos(t.sim_rate_hz, 1024));
+  // The controller's TestState tells numsub when the test stopped early.
+  dds::Reader<marths_TestState> state_reader(node.participant(), node.state_topic, qos::state(t.name));
   dds::WaitSet ws(node.participant());
   ws.attach(restoring_reader);
   node.watch(target_writer, target_stats);
@@ -111,6 +113,14 @@ int run(Node& node) {
         status = 3;
         break;
       }
+      marths_TestState ts;
+      while (state_reader.take(ts)) {
+        if (ts.phase == marths_PHASE_ABORTED) {
+          node.event(marths_SEVERITY_WARNING, "aborted", fmt::format("the controller stopped the test: {}", ts.reason), k);
+          status = 3;
+        }
+      }
+      if (status != 0) break;
       if (monotonic_ns() - waited_from > timeout) {
         node.event(marths_SEVERITY_ERROR, "peer_lost",
                    fmt::format("no Restoring for step {} within {:g} s: controller gone?", k,

@@ -110,7 +110,7 @@ TEST(EndToEnd, RealtimeShortRunCompletes) {
   const auto out = fresh_dir("marths_e2e_realtime");
   const Result r = run(kExample + " --out " + out.string() +
                        " --mode realtime --no-progress --set test.domain_id=52 --set test.duration=3"
-                       " --set rates.control=2048 --set controller.target_late_hold=1000000");
+                       " --set rates.control=2048 --set controller.target_late_hold=60s");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string s = read_file(out / "summary.json");
   EXPECT_EQ(number(s, "steps_completed"), number(s, "steps_planned"));
