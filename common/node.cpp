@@ -73,10 +73,7 @@ Node::Node(std::string service, const NodeOptions& options)
       event_writer_(participant_, event_topic_, qos::event(test_.name)),
       control_reader_(participant_, control_topic_, qos::state(test_.name)) {}
 
-Node::~Node() {
-  stop_status_.store(true);
-  if (status_thread_.joinable()) status_thread_.join();
-}
+Node::~Node() { stop_status(); }
 
 dds::Qos Node::loop_qos(double rate_hz, int depth) const {
   qos::LoopTopic p;
@@ -181,6 +178,11 @@ void Node::publish_status() {
   (void)status_writer_.write(st);
 }
 
+void Node::stop_status() {
+  stop_status_.store(true);
+  if (status_thread_.joinable()) status_thread_.join();
+}
+
 void Node::start_status(double period_s) {
   const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(period_s * 1e9));
   status_thread_ = std::thread([this, period] {
@@ -253,8 +255,7 @@ void Node::finish(marths_ServiceState final_state, const std::vector<const dds::
   set_state(final_state);
   log(fmt::format("{} after {} of {}", final_state == marths_SERVICE_DONE ? "done" : "stopped",
                   progress_.load(), total_.load()));
-  stop_status_.store(true);
-  if (status_thread_.joinable()) status_thread_.join();
+  stop_status();
   publish_status();
   for (const auto* w : flush) (void)dds_wait_for_acks(w->handle(), DDS_SECS(2));
   (void)dds_wait_for_acks(status_writer_.handle(), DDS_SECS(2));

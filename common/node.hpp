@@ -105,6 +105,10 @@ class Node {
 
   // Starts the status thread (publishes ServiceStatus every `period_s`).
   void start_status(double period_s = 0.2);
+  // Stops it (idempotent). Call before the watched endpoints go away; a
+  // service does so from its destructor, so an exception cannot leave the
+  // thread reading deleted endpoints.
+  void stop_status();
 
   // Waits until every listed endpoint has matched at least one peer, then
   // publishes READY and waits for TestControl START. Returns false, with an

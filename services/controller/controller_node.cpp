@@ -83,6 +83,8 @@ class Controller {
     for (StepTarget& r : ring_) r.step = ~std::uint64_t{0};  // empty slot
   }
 
+  ~Controller() { node_.stop_status(); }
+
   int run() {
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");

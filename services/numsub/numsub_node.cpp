@@ -55,6 +55,12 @@ int run(Node& node) {
   node.watch(target_writer, target_stats);
   node.watch(restoring_reader, restoring_stats);
   node.set_progress(0, n_steps + 1);
+  // Declared after the endpoints, so destroyed before them: the status thread
+  // stops before anything it reads goes away, also on an exception.
+  struct StopStatus {
+    Node& n;
+    ~StopStatus() { n.stop_status(); }
+  } stop_status{node};
   node.start_status();
 
   if (!node.wait_for_start({&target_writer}, {&restoring_reader})) {

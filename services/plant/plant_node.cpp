@@ -49,6 +49,8 @@ class PlantNode {
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
   }
 
+  ~PlantNode() { node_.stop_status(); }
+
   int run() {
     node_.start_status();
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
