@@ -99,11 +99,13 @@ TEST(DdsQos, DeadlineMissesRiseWhenTheWriterPauses) {
   const auto requested = r.status().deadline_missed - before_r;
   EXPECT_GE(offered, 5u) << "offered deadline missed during the pause";
   EXPECT_GE(requested, 5u) << "requested deadline missed during the pause";
-  // And they stop rising once the writer is back at its rate.
+  // And they stop rising once the writer is back at its rate: a pause would
+  // have added 10 in these 200 ms; allow 2 for a stall of the VM itself
+  // (cyclictest sees up to 20 ms here, see BENCHMARKS.md).
   const auto w1 = w.status().deadline_missed, r1 = r.status().deadline_missed;
   publish_for(w, 200ms, step);
-  EXPECT_LE(w.status().deadline_missed - w1, 1u);
-  EXPECT_LE(r.status().deadline_missed - r1, 1u);
+  EXPECT_LE(w.status().deadline_missed - w1, 2u);
+  EXPECT_LE(r.status().deadline_missed - r1, 2u);
   w.unregister(marths_Target{});
 }
 
