@@ -259,7 +259,7 @@ std::uint64_t fnv1a(const std::string& s) {
 }  // namespace
 
 int TestDefinition::ticks_per_step() const {
-  return static_cast<int>(std::lround(control_rate_hz / sim_rate_hz));
+  return static_cast<int>(std::lround(control_rate_hz / sim_rate_hz * time_scale));
 }
 
 double parse_quantity(const std::string& text, const std::string& dimension,
@@ -327,10 +327,16 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     Fields f = top.sub("rates");
     t.sim_rate_hz = f.number("simulation", 1024.0, "frequency", 1.0, 100000.0);
     t.control_rate_hz = f.number("control", 4096.0, "frequency", 1.0, 100000.0);
+    t.time_scale = f.number("time_scale", 1.0, "number", 1.0, 10000.0);
     const double ratio = t.control_rate_hz / t.sim_rate_hz;
     if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
       f.fail(f.field("control"), fmt::format("{:g} Hz must be an integer multiple of the simulation rate {:g} Hz",
                                              t.control_rate_hz, t.sim_rate_hz));
+    }
+    const double ticks = ratio * t.time_scale;
+    if (std::abs(ticks - std::round(ticks)) > 1e-9) {
+      f.fail(f.field("time_scale"), fmt::format("{:g} gives {:g} control ticks per simulation step; it must "
+                                                "make a whole number", t.time_scale, ticks));
     }
     f.finish();
   }

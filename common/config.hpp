@@ -42,7 +42,14 @@ struct TestDefinition {
 
   double sim_rate_hz = 1024.0;
   double control_rate_hz = 4096.0;
-  int ticks_per_step() const;  // control_rate / sim_rate, an integer by validation
+  // Expanded time: each simulation step takes time_scale times its duration
+  // in wall-clock time (for wide-area tests); 1 is real time.
+  double time_scale = 1.0;
+  // Control ticks per simulation step: control_rate / sim_rate * time_scale,
+  // an integer by validation.
+  int ticks_per_step() const;
+  // Simulation steps per wall-clock second: the rate of Target and Restoring.
+  double step_rate_hz() const { return sim_rate_hz / time_scale; }
 
   struct GroundMotionDef {
     std::filesystem::path file;  // absolute

@@ -58,9 +58,9 @@ class Controller {
         n_(t_.ticks_per_step()),
         interp_(n_, 1.0 / t_.sim_rate_hz),
         command_writer_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
-        restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.sim_rate_hz, 1024)),
+        restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
         state_writer_(node.participant(), node.state_topic, qos::state(t_.name)),
-        target_reader_(node.participant(), node.target_topic, node.loop_qos(t_.sim_rate_hz, 1024)),
+        target_reader_(node.participant(), node.target_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
         daq_reader_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
         target_ws_(node.participant()),
         daq_ws_(node.participant()) {

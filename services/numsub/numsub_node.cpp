@@ -45,9 +45,9 @@ int run(Node& node) {
 
   EndpointStats target_stats, restoring_stats;
   dds::Writer<marths_Target> target_writer(node.participant(), node.target_topic,
-                                           node.loop_qos(t.sim_rate_hz, 1024));
+                                           node.loop_qos(t.step_rate_hz(), 1024));
   dds::Reader<marths_Restoring> restoring_reader(node.participant(), node.restoring_topic,
-                                                 node.loop_qos(t.sim_rate_hz, 1024));
+                                                 node.loop_qos(t.step_rate_hz(), 1024));
   // The controller's TestState tells numsub when the test stopped early.
   dds::Reader<marths_TestState> state_reader(node.participant(), node.state_topic, qos::state(t.name));
   dds::WaitSet ws(node.participant());

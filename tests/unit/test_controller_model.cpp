@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 namespace marths::controller {
@@ -38,9 +39,33 @@ TEST(TargetInterpolator, PredictsWithTaylorUntilTheTargetArrives) {
   ip.command(2, x);
   const double tau = 0.5 * dt;
   EXPECT_NEAR(x[0], 1e-3 + 0.02 * tau - 0.25 * tau * tau, 1e-18);
+  const double predicted = x[0];
   ip.set_next(target(6, 1.1e-3));
-  ip.command(2, x);  // corrected as soon as it is there
-  EXPECT_NEAR(x[0], 1.05e-3, 1e-18);
+  // Corrected from the last command on, without a jump, reaching x_{k+1}
+  // at the end of the interval.
+  ip.command(3, x);
+  EXPECT_NEAR(x[0], predicted + 0.5 * (1.1e-3 - predicted), 1e-18);
+  ip.command(4, x);
+  EXPECT_DOUBLE_EQ(x[0], 1.1e-3);
+}
+
+TEST(TargetInterpolator, NoJumpWhenALateTargetArrivesInExpandedTime) {
+  // 40 ticks per step (expanded time); the target arrives after tick 30,
+  // far from the prediction: the command must still move in small steps.
+  TargetInterpolator ip(40, 1.0 / 256.0);
+  ip.begin(target(0, 0.0, 0.01, 0.0));
+  Vec6 x{}, prev{};
+  double max_step = 0.0;
+  for (int j = 1; j <= 40; ++j) {
+    if (j == 31) ip.set_next(target(1, 2e-4));
+    ip.command(j, x);
+    if (j > 1) max_step = std::max(max_step, std::abs(x[0] - prev[0]));
+    prev = x;
+  }
+  EXPECT_DOUBLE_EQ(x[0], 2e-4);
+  // Steps of the prediction: 0.01 m/s * dt/40 = 1e-6 m; of the correction:
+  // (2e-4 - 0.01 * 30/40 / 256) / 10 = 1.7e-5 m. Nothing larger.
+  EXPECT_LT(max_step, 1.8e-5);
 }
 
 TEST(Limits, NeverPassesABreachOrNonFinite) {
