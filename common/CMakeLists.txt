@@ -1,3 +1,10 @@
+# LBCB geometry and kinematics: math only (Eigen), shared by controller and plant.
+add_library(marths_lbcb lbcb_geometry.cpp lbcb_kinematics.cpp)
+add_library(marths::lbcb ALIAS marths_lbcb)
+target_include_directories(marths_lbcb PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_lbcb PUBLIC Eigen3::Eigen)
+marths_warnings(marths_lbcb)
+
 add_library(marths_common
   config.cpp
   dds.cpp
@@ -9,5 +16,5 @@ add_library(marths_common
 )
 add_library(marths::common ALIAS marths_common)
 target_include_directories(marths_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_common PUBLIC marths_idl CycloneDDS::ddsc yaml-cpp fmt::fmt CLI11::CLI11 Threads::Threads)
+target_link_libraries(marths_common PUBLIC marths_lbcb marths_idl CycloneDDS::ddsc yaml-cpp fmt::fmt CLI11::CLI11 Threads::Threads)
 marths_warnings(marths_common)

@@ -247,6 +247,9 @@ int parse_direction(Fields& f, const std::string& key) {
   f.fail(f.field(key), fmt::format("'{}' is not a direction (x, y or z)", v), n);
 }
 
+// Paper Table 1: x +-50.8 mm, y and z +-25.4 mm, rotations +-16/12/12 deg.
+const Array6 kTable1Pose{0.0508, 0.0254, 0.0254, 16.0 * M_PI / 180.0, 12.0 * M_PI / 180.0, 12.0 * M_PI / 180.0};
+
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 1469598103934665603ULL;
   for (unsigned char c : s) {
@@ -362,17 +365,28 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.structure.physical_stiffness = f.number("physical_stiffness", t.structure.stiffness, "stiffness", 0.0, 1e12);
     f.finish();
   }
+  // The plant model decides what the six strokes are; read it first.
+  const std::string model = [&] {
+    const YAML::Node& r = root;
+    const YAML::Node p = r["plant"];
+    return (p && p.IsMap() && p["model"] && p["model"].IsScalar()) ? p["model"].as<std::string>() : std::string("lbcb");
+  }();
+  const bool lbcb = model == "lbcb";
   {
     Fields f = top.sub("controller");
     t.controller.compensation = f.text("compensation", "none", {"none"});
-    // Paper Table 1 stroke capacities of the 1/5-scale LBCB actuators.
-    t.controller.stroke_limit = f.array6("stroke_limit", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
-                                         "pose", 0.0, 10.0, true);
+    // Paper 3.1: X actuators 101.6 mm (+-50.8), the others 50.8 mm (+-25.4).
+    // With one actuator per DOF the "strokes" are the pose itself.
+    t.controller.stroke_limit =
+        lbcb ? f.array6("stroke_limit", {0.0508, 0.0508, 0.0254, 0.0254, 0.0254, 0.0254}, "length", 0.0, 10.0, true)
+             : f.array6("stroke_limit", kTable1Pose, "pose", 0.0, 10.0, true);
+    t.controller.pose_limit = f.array6("pose_limit", kTable1Pose, "pose", 0.0, 10.0, true);
     t.controller.target_late_hold_s = f.number("target_late_hold", 0.1, "time", 0.0, 3600.0, true);
     f.finish();
   }
   {
     Fields f = top.sub("plant");
+    t.plant.model = f.text("model", "lbcb", {"lbcb", "axis"});
     {
       Fields a = f.sub("actuator");
       ActuatorConfig d;
@@ -385,7 +399,31 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
       for (int i = 0; i < 6; ++i) t.plant.actuator[i] = {a1b0[i], a2[i], a3[i], b1[i], b2[i], kp[i]};
       a.finish();
     }
-    {
+    if (lbcb) {
+      if (f.has("specimen")) f.fail(f.field("specimen"), "applies to plant.model axis; the lbcb model has plant.column");
+      Fields g = f.sub("lbcb");
+      const std::string pins = g.text("pins", "");
+      if (pins.empty()) g.fail(g.field("pins"), "is required for plant.model lbcb (an LBCB pin file, inches)");
+      const std::filesystem::path pp(pins);
+      t.plant.lbcb.pins = pp.is_absolute() ? pp : (base / pp).lexically_normal();
+      if (!std::filesystem::exists(t.plant.lbcb.pins)) {
+        g.fail(g.field("pins"), fmt::format("'{}' does not exist", t.plant.lbcb.pins.string()), g.raw("pins"));
+      }
+      t.plant.lbcb.pin_error = g.number("pin_error", 0.003, "length", 0.0, 0.05);
+      t.plant.lbcb.pin_seed = static_cast<std::uint64_t>(g.integer("pin_seed", 1, 0, (1LL << 62)));
+      t.plant.lbcb.string_pot_offset = g.number("string_pot_offset", 0.5, "length", 0.0, 10.0, true);
+      t.plant.lbcb.frame_stiffness = g.array6("frame_stiffness", {5e7, 5e7, 5e7, 5e7, 5e7, 5e7}, "stiffness", 0.0, 1e13, true);
+      t.plant.lbcb.platform_mass = g.number("platform_mass", 15.0, "mass", 0.0, 1e5, true);
+      g.finish();
+      Fields c = f.sub("column");
+      t.plant.column.lateral_stiffness = c.number("lateral_stiffness", 19902.6, "stiffness", 0.0, 1e12, true);
+      t.plant.column.length = c.number("length", 0.3, "length", 0.0, 100.0, true);
+      t.plant.column.diameter = c.number("diameter", 0.1, "length", 0.0, 100.0, true);
+      t.plant.column.poisson = c.number("poisson", 0.49, "number", 0.0, 0.5);
+      t.plant.column.lateral_damping = c.number("lateral_damping", 50.0, "damping", 0.0, 1e9);
+      c.finish();
+    } else {
+      if (f.has("lbcb") || f.has("column")) f.fail(f.field("lbcb"), "plant.lbcb and plant.column apply to plant.model lbcb");
       Fields s = f.sub("specimen");
       t.plant.mass = s.array6("mass", Array6{29.13, 29.13, 29.13, 29.13, 29.13, 29.13}, "mass6", 0.0, 1e7, true);
       t.plant.damping = s.array6("damping", Array6{50, 50, 50, 50, 50, 50}, "damping6", 0.0, 1e9);
@@ -397,18 +435,25 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     auto sensor = [&](const std::string& key, const Array6& range, const Array6& noise) {
       Fields s = f.sub(key);
       SensorConfig c;
-      const std::string dim = key == "force" ? "wrench" : "pose";
+      // Per actuator with the LBCB, per Cartesian DOF with one actuator each.
+      const std::string dim = key == "force" ? (lbcb ? "force" : "wrench") : (lbcb ? "length" : "pose");
       c.range = s.array6("range", range, dim, 0.0, 1e9, true);
       c.noise_std = s.array6("noise_std", noise, dim, 0.0, 1e9);
       c.bits = static_cast<int>(s.integer("bits", 16, 2, 24));
       s.finish();
       return c;
     };
-    t.plant.stroke = sensor("stroke", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
-                            {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
-    t.plant.force = sensor("force", {8900, 4500, 12300, 1130, 2030, 1130}, {2.0, 2.0, 2.0, 0.5, 0.5, 0.5});
-    t.plant.ext = sensor("ext", {0.0508, 0.0254, 0.0254, 0.2793, 0.2094, 0.2094},
-                         {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
+    if (lbcb) {
+      t.plant.stroke = sensor("stroke", {0.0508, 0.0508, 0.0254, 0.0254, 0.0254, 0.0254},
+                              {5e-6, 5e-6, 5e-6, 5e-6, 5e-6, 5e-6});
+      t.plant.force = sensor("force", {8900, 8900, 8900, 8900, 8900, 8900}, {2.0, 2.0, 2.0, 2.0, 2.0, 2.0});
+      t.plant.ext = sensor("ext", {0.0508, 0.0508, 0.0508, 0.0508, 0.0508, 0.0508},
+                           {5e-6, 5e-6, 5e-6, 5e-6, 5e-6, 5e-6});
+    } else {
+      t.plant.stroke = sensor("stroke", kTable1Pose, {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
+      t.plant.force = sensor("force", {8900, 4500, 12300, 1130, 2030, 1130}, {2.0, 2.0, 2.0, 0.5, 0.5, 0.5});
+      t.plant.ext = sensor("ext", kTable1Pose, {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
+    }
     t.plant.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
     f.finish();
   }
@@ -431,9 +476,10 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   }
   top.finish();
 
-  // The ground-motion path is stored absolute so that the canonical form,
-  // and with it the hash, does not depend on the working directory.
+  // File paths are stored absolute so that the canonical form, and with it
+  // the hash, does not depend on the working directory.
   root["ground_motion"]["file"] = t.ground_motion.file.string();
+  if (lbcb) root["plant"]["lbcb"]["pins"] = t.plant.lbcb.pins.string();
   YAML::Emitter out;
   out << root;
   t.canonical_yaml = out.c_str();

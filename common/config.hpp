@@ -67,15 +67,35 @@ struct TestDefinition {
 
   struct Controller {
     std::string compensation = "none";
-    Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock
+    Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
+    Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
     // Realtime: how long the loop may hold at an interval's end waiting for its
     // Target (event-driven slow-down) before it stops the test.
     double target_late_hold_s = 0.1;
   } controller;
 
   struct Plant {
+    // lbcb: the six-actuator box (paper 3.1); axis: one actuator per
+    // Cartesian DOF, aligned with it (a simpler emulator).
+    std::string model = "lbcb";
     std::array<ActuatorConfig, 6> actuator{};
+    // axis model: per-DOF moving mass, damping and stiffness.
     Array6 mass{}, damping{}, stiffness{};
+    // lbcb model: geometry, platform, reaction frame and the column specimen.
+    struct Lbcb {
+      std::filesystem::path pins;        // pin file (inches), absolute
+      double pin_error = 0.003;          // std of the as-built pin errors, m
+      std::uint64_t pin_seed = 1;
+      double string_pot_offset = 0.5;    // anchors this far from the platform, m
+      Array6 frame_stiffness{};          // N/m per actuator
+      double platform_mass = 15.0;       // kg
+      std::array<double, 3> platform_inertia{0.115625, 0.15625, 0.265625};  // kg m^2
+    } lbcb;
+    struct Column {
+      double lateral_stiffness = 19902.6;  // N/m, 12 E I / L^3
+      double length = 0.3, diameter = 0.1, poisson = 0.49;
+      double lateral_damping = 50.0;       // N s/m (stiffness-proportional)
+    } column;
     SensorConfig stroke, force, ext;
     std::uint64_t seed = 1;
   } plant;

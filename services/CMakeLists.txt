@@ -6,9 +6,9 @@ target_include_directories(marths_numsub_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared)
 marths_warnings(marths_numsub_model)
 
-add_library(marths_plant_model plant/plant_model.cpp)
+add_library(marths_plant_model plant/plant_model.cpp plant/lbcb_plant.cpp)
 target_include_directories(marths_plant_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen)
+target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen marths_lbcb)
 marths_warnings(marths_plant_model)
 
 # Services: one executable each.

@@ -38,3 +38,17 @@ target_link_libraries(test_dds_qos PRIVATE marths_common)
 
 marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
 add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant)
+
+# The six-actuator LBCB: kinematics and the emulated box, math only.
+marths_test(test_lbcb_kinematics unit unit/test_lbcb_kinematics.cpp)
+target_link_libraries(test_lbcb_kinematics PRIVATE marths_lbcb)
+marths_test(test_lbcb_plant unit unit/test_lbcb_plant.cpp)
+target_link_libraries(test_lbcb_plant PRIVATE marths_plant_model)
+
+# Benchmarks (not tests): build with the project, run by hand.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_kinematics bench/bench_kinematics.cpp)
+  target_compile_definitions(bench_kinematics PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_link_libraries(bench_kinematics PRIVATE marths_lbcb benchmark::benchmark_main)
+endif()

@@ -28,27 +28,37 @@ structure:
 controller:
   compensation: none               # x_cmd = x_target
   target_late_hold: 100 ms         # realtime: longest hold waiting for a late Target
-  # Paper Table 1 capacities: x 50.8 mm, y and z 25.4 mm, rotations 16/12/12 deg.
-  stroke_limit: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
+  # Paper 3.1: X1, X2 strokes +-50.8 mm, Y1, Z1-Z3 +-25.4 mm; Table 1 pose limits.
+  stroke_limit: [50.8 mm, 50.8 mm, 25.4 mm, 25.4 mm, 25.4 mm, 25.4 mm]
+  pose_limit: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
 
 plant:
+  model: lbcb                      # the six-actuator 1/5-scale LBCB (paper 3.1)
   # Benchmark servo-hydraulic actuator (Silva et al. RTHS benchmark), with the
   # inner-loop gain kp tuned to the paper rig's order of delay (see README).
   actuator: {a1b0: 2.1283e13, a2: 4.2297e6, a3: 3.3, beta1: 425, beta2: 9.9976e4, kp: 1.4}
-  specimen:
-    # One actuator per DOF for now; rotational entries are per radian (SI).
-    mass: [29.13 kg, 29.13 kg, 29.13 kg, 29.13, 29.13, 29.13]
-    damping: [50 N s/m, 50 N s/m, 50 N s/m, 50, 50, 50]
-    stiffness: [19.9026 N/mm, 19.9026 N/mm, 200 N/mm, 2e5, 2e5, 2e5]
+  lbcb:
+    pins: ../../data/lbcb/small_lbcb_pin_positions_in.txt
+    pin_error: 3 mm                # as built vs nominal (std, fixed seed)
+    pin_seed: 1
+    string_pot_offset: 0.5 m       # string-pot anchors, along x x y z z z
+    frame_stiffness: 5e7           # N/m per actuator, in series with it
+    platform_mass: 15 kg
+  column:                          # the rubber column, a cantilever below the platform
+    lateral_stiffness: 19.9026 N/mm
+    length: 0.3 m
+    diameter: 0.1 m
+    poisson: 0.49
+    lateral_damping: 50 N s/m
   stroke:                          # actuator LVDTs, 16 bit over +-range
-    range: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
-    noise_std: [0.005 mm, 0.005 mm, 0.005 mm, 0.0002, 0.0002, 0.0002]
-  force:                           # load cells
-    range: [8.9 kN, 4.5 kN, 12.3 kN, 1.13 kN m, 2.03 kN m, 1.13 kN m]
-    noise_std: [2 N, 2 N, 2 N, 0.5 N m, 0.5 N m, 0.5 N m]
+    range: [50.8 mm, 50.8 mm, 25.4 mm, 25.4 mm, 25.4 mm, 25.4 mm]
+    noise_std: 0.005 mm
+  force:                           # actuator load cells
+    range: 8.9 kN
+    noise_std: 2 N
   ext:                             # external string pots
-    range: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
-    noise_std: [0.005 mm, 0.005 mm, 0.005 mm, 0.0002, 0.0002, 0.0002]
+    range: 50.8 mm
+    noise_std: 0.005 mm
   seed: 1
 
 qos:

@@ -11,19 +11,22 @@
 // predicted, then the interval is held at its end (slow-down) and after a
 // bound the test stops with the actuators holding their last command.
 #include <cmath>
+#include <memory>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
 #include "common/kinematics.hpp"
+#include "common/lbcb_geometry.hpp"
+#include "common/lbcb_kinematics.hpp"
 #include "common/node.hpp"
 #include "services/controller/controller_model.hpp"
 
 namespace marths::controller {
 namespace {
 
-enum class Stop { none, done, aborted, peer_lost, late_hold, stroke_limit, non_finite, fk_failed };
+enum class Stop { none, done, aborted, peer_lost, late_hold, pose_limit, stroke_limit, non_finite, fk_failed };
 
 const char* describe(Stop s) {
   switch (s) {
@@ -32,11 +35,21 @@ const char* describe(Stop s) {
     case Stop::aborted: return "aborted by TestControl";
     case Stop::peer_lost: return "a peer stopped answering";
     case Stop::late_hold: return "targets late beyond the bound: holding";
+    case Stop::pose_limit: return "Cartesian command past its limit: interlock";
     case Stop::stroke_limit: return "stroke command past its limit: interlock";
     case Stop::non_finite: return "non-finite command: interlock";
     case Stop::fk_failed: return "forward kinematics failed";
   }
   return "?";
+}
+
+// The controller works with the nominal geometry; the plant's as-built
+// geometry differs by the pin errors (what calibration will correct).
+std::unique_ptr<kinematics::Kinematics> make_kinematics(const TestDefinition& t) {
+  if (t.plant.model == "axis") return std::make_unique<kinematics::AxisKinematics>();
+  const lbcb::Geometry nominal = lbcb::load_pin_file(t.plant.lbcb.pins.string());
+  return std::make_unique<lbcb::LbcbKinematics>(
+      nominal, lbcb::string_pots_along_axes(nominal, t.plant.lbcb.string_pot_offset));
 }
 
 StepTarget to_step_target(const marths_Target& t) {
@@ -56,6 +69,7 @@ class Controller {
       : node_(node),
         t_(node.test()),
         n_(t_.ticks_per_step()),
+        kin_(make_kinematics(t_)),
         interp_(n_, 1.0 / t_.sim_rate_hz),
         command_writer_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
@@ -140,11 +154,11 @@ class Controller {
       case Daq::lost: return false;
     }
     const Vec6 ext = to_vec(daq_.ext);
-    if (!kin_.forward(ext, x_meas_)) {
+    if (!kin_->forward(ext, x_meas_)) {
       stop_ = Stop::fk_failed;
       return false;
     }
-    kin_.force(x_meas_, to_vec(daq_.force), r_meas_);
+    kin_->force(x_meas_, to_vec(daq_.force), r_meas_);
 
     if (j_ == 1 && !restoring_sent_) {
       send_restoring(interp_.from());
@@ -168,8 +182,19 @@ class Controller {
       if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
     }
     interp_.command(j_, x_cmd_);
-    kin_.inverse(x_cmd_, strokes_);
     int index = -1;
+    switch (check_strokes(x_cmd_, t_.controller.pose_limit, index)) {
+      case LimitCheck::ok: break;
+      case LimitCheck::non_finite:
+        stop_ = Stop::non_finite;
+        stop_index_ = index;
+        return false;
+      case LimitCheck::stroke_limit:
+        stop_ = Stop::pose_limit;
+        stop_index_ = index;
+        return false;
+    }
+    kin_->inverse(x_cmd_, strokes_);
     switch (check_strokes(strokes_, t_.controller.stroke_limit, index)) {
       case LimitCheck::ok: break;
       case LimitCheck::non_finite:
@@ -344,7 +369,12 @@ class Controller {
     }
     const bool ok = stop_ == Stop::done;
     std::string reason = describe(stop_);
-    if (stop_ == Stop::stroke_limit || stop_ == Stop::non_finite) {
+    static const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
+    if (stop_ == Stop::pose_limit) {
+      reason = fmt::format("{}: {} command {:.6g}, limit {:.6g} (m or rad); holding the last command", reason,
+                           kDof[stop_index_], x_cmd_[stop_index_], t_.controller.pose_limit[stop_index_]);
+      node_.event(marths_SEVERITY_FATAL, "interlock", reason, k_);
+    } else if (stop_ == Stop::stroke_limit || stop_ == Stop::non_finite) {
       reason = fmt::format("{}: actuator {} command {:.6g} m, limit {:.6g} m; holding the last command",
                            reason, stop_index_, strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
       node_.event(marths_SEVERITY_FATAL, "interlock", reason, k_);
@@ -355,6 +385,10 @@ class Controller {
       reason = fmt::format("{}: no Target({}) after {} held ticks (last Target seen: {}, last Restoring sent: {})",
                            reason, k_ + 1, held_ticks_, last_target_step_, restoring_.step);
       node_.event(marths_SEVERITY_ERROR, "late_hold", reason, k_);
+    } else if (stop_ == Stop::fk_failed) {
+      reason = fmt::format("{}: no pose from string pots [{:.6g} {:.6g} {:.6g} {:.6g} {:.6g} {:.6g}] m", reason,
+                           daq_.ext[0], daq_.ext[1], daq_.ext[2], daq_.ext[3], daq_.ext[4], daq_.ext[5]);
+      node_.event(marths_SEVERITY_FATAL, "fk_failed", reason, k_);
     } else if (!ok) {
       node_.event(marths_SEVERITY_ERROR, "stopped", reason, k_);
     }
@@ -371,7 +405,7 @@ class Controller {
   Node& node_;
   const TestDefinition& t_;
   const int n_;
-  kinematics::AxisKinematics kin_;
+  std::unique_ptr<kinematics::Kinematics> kin_;  // nominal geometry
   TargetInterpolator interp_;
 
   dds::Writer<marths_ActuatorCommand> command_writer_;

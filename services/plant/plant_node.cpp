@@ -6,13 +6,17 @@
 //             means the previous is held, as a servo-controller does).
 // It stops when the controller publishes TestState DONE or ABORTED, or when
 // commands stop arriving (the actuators then hold their last command).
+#include <atomic>
 #include <cmath>
+#include <type_traits>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
 #include "common/node.hpp"
+#include "common/lbcb_geometry.hpp"
+#include "services/plant/lbcb_plant.hpp"
 #include "services/plant/plant_model.hpp"
 
 namespace marths::plant {
@@ -32,12 +36,51 @@ PlantParams params_from(const TestDefinition& t) {
   return p;
 }
 
+LbcbPlantParams lbcb_params_from(const TestDefinition& t) {
+  const auto& l = t.plant.lbcb;
+  const lbcb::Geometry nominal = lbcb::load_pin_file(l.pins.string());
+  LbcbPlantParams p;
+  // The emulated box is built with pin errors; the controller only knows
+  // the nominal geometry.
+  p.actuators = nominal.with_pin_errors(l.pin_error, l.pin_seed);
+  p.string_pots = lbcb::string_pots_along_axes(nominal, l.string_pot_offset).with_pin_errors(l.pin_error, l.pin_seed + 1);
+  for (int i = 0; i < 6; ++i) {
+    const ActuatorConfig& a = t.plant.actuator[i];
+    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
+    p.frame_stiffness[i] = l.frame_stiffness[i];
+    p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
+    p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
+    p.ext[i] = {t.plant.ext.range[i], t.plant.ext.noise_std[i], t.plant.ext.bits};
+  }
+  p.platform.mass = l.platform_mass;
+  p.platform.inertia = Eigen::Vector3d(l.platform_inertia[0], l.platform_inertia[1], l.platform_inertia[2]);
+  const auto& c = t.plant.column;
+  p.column.lateral_stiffness = c.lateral_stiffness;
+  p.column.length = c.length;
+  p.column.diameter = c.diameter;
+  p.column.poisson = c.poisson;
+  p.column.beta = c.lateral_damping / c.lateral_stiffness;
+  p.seed = t.plant.seed;
+  return p;
+}
+
+AxisPlant make_model(const TestDefinition& t, const AxisPlant*) {
+  return AxisPlant(params_from(t), 1.0 / t.control_rate_hz);
+}
+LbcbPlant make_model(const TestDefinition& t, const LbcbPlant*) {
+  return LbcbPlant(lbcb_params_from(t), 1.0 / t.control_rate_hz);
+}
+
+// Model: AxisPlant or LbcbPlant, both with real-time safe step and measure.
+template <typename Model>
 class PlantNode {
+  static constexpr bool kHasInterlock = std::is_same_v<Model, LbcbPlant>;
+
  public:
   explicit PlantNode(Node& node)
       : node_(node),
         t_(node.test()),
-        plant_(params_from(t_), 1.0 / t_.control_rate_hz),
+        plant_(make_model(t_, static_cast<const Model*>(nullptr))),
         daq_writer_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
         command_reader_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         state_reader_(node.participant(), node.state_topic, qos::state(t_.name)),
@@ -86,6 +129,8 @@ class PlantNode {
       }
       if (got) {
         last = monotonic_ns();
+        report_interlock();
+        if (ramp_finished()) return;
         continue;
       }
       if (finished()) return;
@@ -108,7 +153,7 @@ class PlantNode {
     else if (applied_tick_ > 0) ++held_ticks_;
     plant_.step(held_strokes_);
     publish_scan();
-    if ((cycle & 63) == 63 && finished()) return false;
+    if ((cycle & 63) == 63 && (finished() || ramp_finished())) return false;
     if (monotonic_ns() - last_command_ns_ > timeout_ns_) {
       lost_ = true;
       return false;
@@ -140,7 +185,42 @@ class PlantNode {
     publish_scan();
   }
 
+  // Real-time side: the first trip is copied and flagged; the Event is
+  // published outside the loop (report_interlock) since that allocates.
+  void note_interlock() noexcept {
+    if constexpr (kHasInterlock) {
+      if (plant_.interlock().tripped && !trip_flag_.load(std::memory_order_relaxed)) {
+        trip_ = plant_.interlock();
+        trip_flag_.store(true, std::memory_order_release);
+      }
+    }
+  }
+
+  void report_interlock() {
+    if (!trip_flag_.load(std::memory_order_acquire) || trip_reported_) return;
+    trip_reported_ = true;
+    if constexpr (kHasInterlock) {
+      static const char* kLeg[6] = {"X1", "X2", "Y1", "Z1", "Z2", "Z3"};
+      static const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
+      const bool per_leg = trip_.reason == InterlockReason::kCommandStroke ||
+                           trip_.reason == InterlockReason::kStroke ||
+                           trip_.reason == InterlockReason::kCommandNotFinite;
+      const char* where = trip_.index < 0 ? "-" : (per_leg ? kLeg[trip_.index] : kDof[trip_.index]);
+      node_.event(marths_SEVERITY_FATAL, "interlock",
+                  fmt::format("plant interlock at scan {}: {} on {}: {:.6g} past limit {:.6g}; holding, then "
+                              "ramping to rest",
+                              trip_.step, to_string(trip_.reason), where, trip_.value, trip_.limit),
+                  applied_tick_);
+    }
+  }
+
+  bool ramp_finished() const noexcept {
+    if constexpr (kHasInterlock) return plant_.interlock().tripped && plant_.interlock().at_rest;
+    return false;
+  }
+
   void publish_scan() noexcept {
+    note_interlock();
     plant_.measure(reading_);
     daq_.tick = scan_++;
     daq_.command_tick = applied_tick_;
@@ -164,6 +244,7 @@ class PlantNode {
   }
 
   int report() {
+    report_interlock();
     if (rejected_ > 0) {
       node_.event(marths_SEVERITY_ERROR, "non_finite",
                   fmt::format("{} commands with non-finite strokes were refused (last command held)", rejected_));
@@ -177,7 +258,7 @@ class PlantNode {
                   fmt::format("no ActuatorCommand for {:g} s: holding the last command and stopping",
                               t_.qos.step_timeout_s));
     }
-    const bool ok = !lost_ && done_phase_ == marths_PHASE_DONE;
+    const bool ok = !lost_ && !trip_flag_.load() && done_phase_ == marths_PHASE_DONE;
     node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_});
     daq_writer_.unregister(daq_);
     return ok ? 0 : 3;
@@ -185,7 +266,7 @@ class PlantNode {
 
   Node& node_;
   const TestDefinition& t_;
-  AxisPlant plant_;
+  Model plant_;
   dds::Writer<marths_DaqSample> daq_writer_;
   dds::Reader<marths_ActuatorCommand> command_reader_;
   dds::Reader<marths_TestState> state_reader_;
@@ -200,6 +281,9 @@ class PlantNode {
   std::int64_t applied_send_ns_ = 0, last_command_ns_ = 0, timeout_ns_ = 0;
   int done_phase_ = 0;
   bool lost_ = false;
+  std::atomic<bool> trip_flag_{false};
+  bool trip_reported_ = false;
+  InterlockStatus trip_{};
 };
 
 }  // namespace
@@ -212,7 +296,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     marths::Node node("plant", options);
-    marths::plant::PlantNode p(node);
+    if (node.test().plant.model == "axis") {
+      marths::plant::PlantNode<marths::plant::AxisPlant> p(node);
+      return p.run();
+    }
+    marths::plant::PlantNode<marths::plant::LbcbPlant> p(node);
     return p.run();
   } catch (const std::exception& e) {
     fmt::print(stderr, "[marths-plant] error: {}\n", e.what());

@@ -13,6 +13,8 @@ namespace marths {
 namespace {
 
 const std::filesystem::path kExample = std::filesystem::path(MARTHS_SOURCE_DIR) / "deploy/examples/paper-sdof.yaml";
+const std::filesystem::path kAxisExample =
+    std::filesystem::path(MARTHS_SOURCE_DIR) / "deploy/examples/paper-sdof-axis.yaml";
 
 // Writes a YAML beside the data folder so that relative record paths work.
 class TempYaml {
@@ -52,11 +54,28 @@ TEST(Config, PaperExampleInSi) {
   EXPECT_DOUBLE_EQ(t.ground_motion.scale, 0.03);             // 3 %
   EXPECT_EQ(t.ground_motion.direction, 0);
   EXPECT_EQ(t.ticks_per_step(), 4);
+  EXPECT_EQ(t.plant.model, "lbcb");
+  EXPECT_DOUBLE_EQ(t.controller.stroke_limit[1], 0.0508);    // X2: 50.8 mm
+  EXPECT_DOUBLE_EQ(t.controller.stroke_limit[3], 0.0254);    // Z1: 25.4 mm
+  EXPECT_NEAR(t.controller.pose_limit[3], 16.0 * M_PI / 180.0, 1e-15);  // 16 deg
+  EXPECT_DOUBLE_EQ(t.plant.column.lateral_stiffness, 19902.6);
+  EXPECT_DOUBLE_EQ(t.plant.lbcb.pin_error, 0.003);
+  EXPECT_TRUE(std::filesystem::exists(t.plant.lbcb.pins));
+  EXPECT_TRUE(std::filesystem::exists(t.ground_motion.file));
+  EXPECT_NE(t.hash, 0u);
+}
+
+TEST(Config, AxisModelIsPerCartesianDof) {
+  const TestDefinition t = load_test(kAxisExample);
+  EXPECT_EQ(t.plant.model, "axis");
   EXPECT_DOUBLE_EQ(t.controller.stroke_limit[0], 0.0508);    // 50.8 mm
   EXPECT_NEAR(t.controller.stroke_limit[3], 16.0 * M_PI / 180.0, 1e-15);  // 16 deg
   EXPECT_DOUBLE_EQ(t.plant.force.range[3], 1130.0);          // 1.13 kN m
-  EXPECT_TRUE(std::filesystem::exists(t.ground_motion.file));
-  EXPECT_NE(t.hash, 0u);
+  // Sections of the other model are refused, not ignored.
+  std::string e = error_of(kExample, {"plant.specimen.mass=3"});
+  EXPECT_NE(e.find("plant.specimen"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.lbcb.pins=/no/such/pins.txt"});
+  EXPECT_NE(e.find("/no/such/pins.txt"), std::string::npos) << e;
 }
 
 TEST(Config, QuantityUnits) {
@@ -83,9 +102,11 @@ TEST(Config, SetOverridesAndChangesTheHash) {
 TEST(Config, UnknownKeysAreErrors) {
   std::string e = error_of(kExample, {"structure.stifness=1"});
   EXPECT_NE(e.find("structure.stifness"), std::string::npos) << e;
+  e = error_of(kExample, {"structure.stifness=1"});
+  EXPECT_NE(e.find("structure.stifness"), std::string::npos) << e;
   EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
   EXPECT_NE(e.find("--set"), std::string::npos) << e;
-  TempYaml y(minimal("plant: {specimen: {mas: 3}}\n"));
+  TempYaml y(minimal("plant: {model: axis, specimen: {mas: 3}}\n"));
   e = error_of(y.path());
   EXPECT_NE(e.find("plant.specimen.mas"), std::string::npos) << e;
   EXPECT_NE(e.find(":3:"), std::string::npos) << "line number expected: " << e;
