@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -79,7 +80,7 @@ dds::Qos Node::loop_qos(double rate_hz, int depth) const {
   qos::LoopTopic p;
   p.period_s = 1.0 / rate_hz;
   p.deadline_factor = test_.qos.deadline_factor;
-  p.depth = depth;
+  p.depth = depth > 0 ? depth : std::max(16, static_cast<int>(std::ceil(rate_hz)));
   p.lease_s = test_.qos.lease_s;
   p.partition = test_.name;
   return qos::loop_topic(p);
@@ -187,6 +188,7 @@ void Node::start_status(double period_s) {
   const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(period_s * 1e9));
   status_thread_ = std::thread([this, period] {
     while (!stop_status_.load()) {
+      if (status_hook_) status_hook_();
       publish_status();
       std::this_thread::sleep_for(period);
     }

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -76,8 +77,11 @@ class Node {
   const std::string& service() const noexcept { return service_; }
   const dds::Participant& participant() const noexcept { return participant_; }
 
-  // The QoS of a periodic loop topic at the given rate.
-  dds::Qos loop_qos(double rate_hz, int depth = 16) const;
+  // The QoS of a periodic loop topic at the given rate. The writer keeps one
+  // second of samples (depth 0) so that a reader that falls behind for less
+  // than that, the recorder above all, still gets every sample; a keep-last
+  // writer never blocks the loop.
+  dds::Qos loop_qos(double rate_hz, int depth = 0) const;
 
   // Topics of the test (created once, shared by this node's endpoints).
   dds::Topic<marths_Target> target_topic;
@@ -102,6 +106,11 @@ class Node {
   // Publishes an Event and logs it. Not real-time safe.
   void event(marths_EventSeverity severity, const std::string& code, const std::string& message,
              std::uint64_t step = 0);
+
+  // Called by the status thread before each ServiceStatus (not real-time):
+  // where a service publishes what its real-time loop flagged. Set before
+  // start_status().
+  void set_status_hook(std::function<void()> hook) { status_hook_ = std::move(hook); }
 
   // Starts the status thread (publishes ServiceStatus every `period_s`).
   void start_status(double period_s = 0.2);
@@ -151,6 +160,7 @@ class Node {
   std::string detail_;
   std::atomic<bool> stop_status_{false};
   std::thread status_thread_;
+  std::function<void()> status_hook_;
 };
 
 // Copies a std::string into a bounded IDL string (char[N+1]), truncating.

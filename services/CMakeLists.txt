@@ -1,9 +1,16 @@
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # Pure models: math only, no DDS, each tested alone.
-add_library(marths_numsub_model numsub/numsub_model.cpp)
+add_library(marths_numsub_model numsub/numsub_model.cpp numsub/structure_models.cpp
+  numsub/nonlinear_elements.cpp numsub/integrators.cpp)
 target_include_directories(marths_numsub_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared)
+# KLU comes with SuiteSparse (libsuitesparse-dev), a dependency of libsundials-dev.
+find_library(KLU_LIBRARY klu REQUIRED)
+find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
+target_include_directories(marths_numsub_model SYSTEM PUBLIC ${KLU_INCLUDE_DIR})
+target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_shared SUNDIALS::cvode_shared
+  SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolklu_shared SUNDIALS::sunmatrixsparse_shared
+  SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared ${KLU_LIBRARY})
 marths_warnings(marths_numsub_model)
 
 add_library(marths_plant_model plant/plant_model.cpp plant/lbcb_plant.cpp)
@@ -24,8 +31,27 @@ add_executable(marths-plant plant/plant_node.cpp)
 target_link_libraries(marths-plant PRIVATE marths_common marths_plant_model)
 marths_warnings(marths-plant)
 
-add_executable(marths launcher/main.cpp launcher/run.cpp launcher/summary.cpp launcher/ctl.cpp)
+add_executable(marths launcher/main.cpp launcher/run.cpp launcher/summary.cpp launcher/ctl.cpp
+  launcher/monitor.cpp launcher/report.cpp launcher/kinematics_cmd.cpp)
 target_link_libraries(marths PRIVATE marths_common)
+target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# `marths report` also looks beside the binary; this is the source tree's copy.
+target_compile_definitions(marths PRIVATE MARTHS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py")
 marths_warnings(marths)
 
 install(TARGETS marths marths-numsub marths-controller marths-plant RUNTIME DESTINATION bin)
+
+# The recorder: every sample of a test into a MATLAB v7.3 (HDF5) file.
+# Debian's libhdf5-dev, found through pkg-config (its CMake package is the MPI one).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HDF5_SERIAL REQUIRED IMPORTED_TARGET hdf5-serial)
+add_library(marths_recorder_file recorder/recorder_file.cpp)
+target_include_directories(marths_recorder_file PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_recorder_file PUBLIC PkgConfig::HDF5_SERIAL PRIVATE fmt::fmt)
+marths_warnings(marths_recorder_file)
+
+add_executable(marths-recorder recorder/recorder_node.cpp)
+target_link_libraries(marths-recorder PRIVATE marths_common marths_recorder_file)
+marths_warnings(marths-recorder)
+install(TARGETS marths-recorder RUNTIME DESTINATION bin)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/report.py DESTINATION share/marths)

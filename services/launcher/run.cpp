@@ -15,6 +15,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -130,6 +131,17 @@ int run(const RunOptions& o) {
 
   const std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode,
                                       "--dds-config", o.dds_config};
+  // The recorder first, and apart from the others: it must be matched before
+  // START, and it outlives them so as to take their last samples.
+  std::optional<Child> recorder;
+  if (o.recorder) {
+    // The run's mode: in realtime the recorder's DDS receive thread then runs
+    // SCHED_FIFO with a large socket buffer, like the services'; a starved
+    // receive thread loses samples once the keep-last writers move on.
+    std::vector<std::string> rargs{"--test", resolved.string(), "--mode", o.mode, "--dds-config", o.dds_config,
+                                   "--out", std::filesystem::absolute(o.out).string()};
+    recorder = spawn("recorder", rargs, std::filesystem::absolute(o.out) / "recorder.log");
+  }
   std::vector<Child> children;
   for (const char* s : {"plant", "controller", "numsub"}) {
     children.push_back(spawn(s, args, std::filesystem::absolute(o.out) / fmt::format("{}.log", s)));
@@ -154,15 +166,17 @@ int run(const RunOptions& o) {
       fmt::print("  event [{}] {} {}: {}\n", ev.source, sev[ev.severity], ev.code, ev.message);
     }
   };
-  auto reap = [&] {
-    for (Child& c : children) {
-      if (!c.running) continue;
-      int wstatus = 0;
-      if (waitpid(c.pid, &wstatus, WNOHANG) == c.pid) {
-        c.running = false;
-        c.exit_code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
-      }
+  auto reap_one = [](Child& c) {
+    if (!c.running) return;
+    int wstatus = 0;
+    if (waitpid(c.pid, &wstatus, WNOHANG) == c.pid) {
+      c.running = false;
+      c.exit_code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
     }
+  };
+  auto reap = [&] {
+    for (Child& c : children) reap_one(c);
+    if (recorder) reap_one(*recorder);
   };
   auto any_running = [&] {
     for (const Child& c : children)
@@ -188,7 +202,9 @@ int run(const RunOptions& o) {
     drain();
     reap();
     int ready = 0;
-    for (const char* s : {"numsub", "controller", "plant"}) {
+    std::vector<std::string> expected{"numsub", "controller", "plant"};
+    if (recorder) expected.push_back("recorder");
+    for (const std::string& s : expected) {
       auto it = status.find(s);
       if (it == status.end()) continue;
       if (it->second.test_hash != resolved_def.hash) {
@@ -198,16 +214,18 @@ int run(const RunOptions& o) {
       if (it->second.state == marths_SERVICE_READY || it->second.state == marths_SERVICE_RUNNING) ++ready;
     }
     if (!failure.empty()) break;
-    if (ready == 3) break;
+    if (ready == static_cast<int>(expected.size())) break;
     for (const Child& c : children) {
       if (!c.running) failure = fmt::format("{} exited with code {} before the test started", c.service, c.exit_code);
     }
+    if (recorder && !recorder->running)
+      failure = fmt::format("recorder exited with code {} before the test started", recorder->exit_code);
     if (!failure.empty()) break;
     if (g_interrupted) failure = "interrupted";
     if (!failure.empty()) break;
     if (std::chrono::steady_clock::now() > start_deadline) {
       std::string missing;
-      for (const char* s : {"numsub", "controller", "plant"}) {
+      for (const std::string& s : expected) {
         auto it = status.find(s);
         if (it == status.end()) missing += fmt::format(" {} (no status)", s);
         else if (it->second.state != marths_SERVICE_READY) missing += fmt::format(" {} ({})", s, state_name(it->second.state));
@@ -230,6 +248,9 @@ int run(const RunOptions& o) {
           failure = fmt::format("{} exited with code {}", c.service, c.exit_code);
         }
       }
+      // A test that is not recorded whole did not happen.
+      if (recorder && !recorder->running && failure.empty())
+        failure = fmt::format("recorder exited with code {} during the test", recorder->exit_code);
       if (g_interrupted && failure.empty()) failure = "interrupted";
       if (!failure.empty()) break;
       const auto now = std::chrono::steady_clock::now();
@@ -252,7 +273,18 @@ int run(const RunOptions& o) {
   if (!failure.empty()) {
     // Stop everyone: ABORT first (the controller holds), then signals.
     command(marths_CMD_ABORT);
-    for (int i = 0; i < 150 && any_running(); ++i) {
+    // 3 s for everyone to stop, and as long as a service reports HELD (the
+    // controller ramping the actuators to rest, bounded by the ramp itself)
+    // up to 10 minutes: killing it mid-ramp would leave the rig where it was.
+    const auto abort_start = std::chrono::steady_clock::now();
+    auto ramping = [&] {
+      for (const auto& [name, st] : status)
+        if (st.state == marths_SERVICE_HELD) return true;
+      return false;
+    };
+    while (any_running()) {
+      const auto waited = std::chrono::steady_clock::now() - abort_start;
+      if (waited > std::chrono::seconds(3) && !(ramping() && waited < std::chrono::minutes(10))) break;
       drain();
       reap();
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -271,6 +303,29 @@ int run(const RunOptions& o) {
     }
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (recorder && recorder->running) {
+    // The others are gone: the recorder stops by itself once it has their
+    // final status and the topics are quiet; a crashed service never sends
+    // one, so after a grace period SIGTERM (it closes the file cleanly).
+    for (int i = 0; i < 150 && recorder->running; ++i) {
+      drain();
+      reap_one(*recorder);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (recorder->running) kill(recorder->pid, SIGTERM);
+    for (int i = 0; i < 500 && recorder->running; ++i) {
+      drain();
+      reap_one(*recorder);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (recorder->running) {
+      kill(recorder->pid, SIGKILL);
+      while (recorder->running) {
+        reap_one(*recorder);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+  }
   for (int i = 0; i < 10; ++i) {
     drain();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -282,6 +337,10 @@ int run(const RunOptions& o) {
   in.wall_s = wall_s;
   in.failure = failure;
   for (const Child& c : children) in.exit_codes[c.service] = c.exit_code;
+  if (recorder) {
+    in.exit_codes["recorder"] = recorder->exit_code;
+    in.record_file = (o.out / "record.mat").string();
+  }
   in.status = status;
   in.events = events;
   write_timeseries(rec, o.out / "timeseries.csv");
@@ -290,9 +349,15 @@ int run(const RunOptions& o) {
   print_summary(s, in, std::cout);
   if (!failure.empty()) {
     fmt::print(stderr, "marths run: FAILED: {}\n", failure);
+    if (recorder && recorder->exit_code != 0) children.push_back(*recorder);
     for (const Child& c : children) {
       if (c.exit_code != 0) fmt::print(stderr, "  {} (exit {}), last lines of {}:\n{}", c.service, c.exit_code, c.log, tail_of(c.log, 8));
     }
+    return 1;
+  }
+  if (recorder && recorder->exit_code != 0) {
+    fmt::print(stderr, "marths run: FAILED: the recorder exited with code {} (see {}):\n{}", recorder->exit_code,
+               recorder->log, tail_of(recorder->log, 8));
     return 1;
   }
   return s.steps_completed == s.steps_planned ? 0 : 1;

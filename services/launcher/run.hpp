@@ -13,6 +13,7 @@ struct RunOptions {
   std::vector<std::string> sets;
   std::string dds_config = "auto";
   bool progress = true;
+  bool recorder = true;            // start marths-recorder (DIR/record.mat)
 };
 
 // Returns the process exit code: 0 when every step completed.

@@ -49,6 +49,9 @@ struct TopicTotals {
 std::map<std::string, TopicTotals> topic_totals(const SummaryInput& in) {
   std::map<std::string, TopicTotals> m;
   for (const auto& [name, st] : in.status) {
+    // The recorder is an observer, reported apart: its takes would double
+    // the loop's "taken" counts.
+    if (name == "recorder") continue;
     for (std::uint32_t i = 0; i < st.n_endpoints && i < 8; ++i) {
       const marths_EndpointCounters& c = st.endpoints[i];
       TopicTotals& t = m[topic_key(c.topic)];
@@ -75,6 +78,26 @@ const char* state_name(marths_ServiceState s) {
 }
 
 }  // namespace
+
+std::map<std::string, RecordCount> record_counts(const SummaryInput& in) {
+  std::map<std::string, RecordCount> m;
+  auto rec = in.status.find("recorder");
+  if (rec == in.status.end()) return m;
+  for (std::uint32_t i = 0; i < rec->second.n_endpoints && i < 8; ++i) {
+    const marths_EndpointCounters& c = rec->second.endpoints[i];
+    if (!c.is_writer) m[topic_key(c.topic)].recorded = c.samples;
+  }
+  for (const auto& [name, st] : in.status) {
+    if (name == "recorder") continue;
+    for (std::uint32_t i = 0; i < st.n_endpoints && i < 8; ++i) {
+      const marths_EndpointCounters& c = st.endpoints[i];
+      if (!c.is_writer) continue;
+      auto it = m.find(topic_key(c.topic));
+      if (it != m.end()) it->second.published = it->second.published.value_or(0) + c.samples;
+    }
+  }
+  return m;
+}
 
 StepRow& Record::row(std::uint64_t step) {
   // A corrupt index must not make us allocate without bound.
@@ -259,6 +282,20 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
     }
     kv("services", sv + "}");
   }
+  if (!in.record_file.empty()) {
+    auto code = in.exit_codes.find("recorder");
+    std::string topics = "{";
+    bool first = true;
+    for (const auto& [topic, c] : record_counts(in)) {
+      topics += fmt::format("{}\"{}\": {{\"recorded\": {}, \"published\": {}}}", first ? "" : ", ", topic, c.recorded,
+                            c.published ? std::to_string(*c.published) : "null");
+      first = false;
+    }
+    kv("recorder", fmt::format("{{\"file\": {}, \"exit_code\": {}, \"topics\": {}}}}}", json_string(in.record_file),
+                               code != in.exit_codes.end() ? std::to_string(code->second) : "null", topics));
+  } else {
+    kv("recorder", "null");
+  }
   {
     static const char* sev[] = {"info", "warning", "error", "fatal"};
     std::string ev = "[";
@@ -291,6 +328,13 @@ void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) 
   for (const auto& [topic, tt] : topic_totals(in)) {
     out << fmt::format("  {:<16} written {:>8}  taken {:>8}  deadline missed offered {:>5} requested {:>5}  lost {}\n",
                        topic, tt.written, tt.taken, tt.offered_missed, tt.requested_missed, tt.lost);
+  }
+  if (!in.record_file.empty()) {
+    std::string line;
+    for (const auto& [topic, c] : record_counts(in)) {
+      line += c.published ? fmt::format(" {} {}/{}", topic, c.recorded, *c.published) : fmt::format(" {} {}", topic, c.recorded);
+    }
+    out << fmt::format("  record {} (recorded/published):{}\n", in.record_file, line.empty() ? " no recorder status" : line);
   }
   out << std::flush;
 }

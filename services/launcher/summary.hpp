@@ -47,7 +47,16 @@ struct SummaryInput {
   std::map<std::string, int> exit_codes;
   std::map<std::string, marths_ServiceStatus> status;
   std::vector<marths_Event> events;
+  std::string record_file;  // empty: run without the recorder
 };
+
+// The recorder's count per topic against the publishers' (from the final
+// ServiceStatus of each; nullopt where no service counts its writes).
+struct RecordCount {
+  std::uint64_t recorded = 0;
+  std::optional<std::uint64_t> published;
+};
+std::map<std::string, RecordCount> record_counts(const SummaryInput& in);
 
 struct Summary {
   std::uint64_t steps_planned = 0, steps_completed = 0;

@@ -1,0 +1,81 @@
+"""Shared by test_recorder.py and test_monitor.py: running `marths` and
+reading its record with an independent reader (h5py), as a lab script would."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+
+BIN = os.environ.get("MARTHS_BIN_DIR", "")
+SRC = os.environ.get("MARTHS_SOURCE_DIR", "")
+EXAMPLE = os.path.join(SRC, "deploy", "examples", "paper-sdof.yaml")
+MARTHS = os.path.join(BIN, "marths")
+LOOP_TOPICS = {"Target": "step", "Restoring": "step", "ActuatorCommand": "tick", "DaqSample": "tick"}
+
+
+def fresh_dir(name):
+    d = os.path.join(tempfile.gettempdir(), f"marths_{name}_{os.getpid()}")
+    shutil.rmtree(d, ignore_errors=True)
+    return d
+
+
+def run_args(out, domain, *sets, mode="lockstep", duration=5):
+    args = [MARTHS, "run", EXAMPLE, "--out", out, "--mode", mode, "--no-progress",
+            "--set", f"test.duration={duration}", "--set", f"test.domain_id={domain}"]
+    for s in sets:
+        args += ["--set", s]
+    return args
+
+
+def start_run(out, domain, *sets, mode="lockstep", duration=5):
+    return subprocess.Popen(run_args(out, domain, *sets, mode=mode, duration=duration),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def children_of(pid):
+    """The processes `marths run` spawned: its own children, read from /proc."""
+    with open(f"/proc/{pid}/task/{pid}/children") as f:
+        kids = [int(p) for p in f.read().split()]
+    out = {}
+    for k in kids:
+        try:
+            with open(f"/proc/{k}/cmdline", "rb") as f:
+                exe = os.path.basename(f.read().split(b"\0")[0].decode())
+            out[exe] = k
+        except OSError:
+            pass
+    return out
+
+
+def wait_for_child(run, exe, timeout=20.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        kids = children_of(run.pid)
+        if exe in kids:
+            return kids[exe]
+        time.sleep(0.05)
+    raise AssertionError(f"{exe} not started by marths run within {timeout} s")
+
+
+def summary(out):
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def load_record(path):
+    import h5py
+    import numpy as np
+    rec = {}
+    with h5py.File(path, "r") as f:
+        for g in f:
+            rec[g] = {k: np.asarray(f[g][k][()]) for k in f[g]}
+    return rec
+
+
+def contiguous(indices):
+    import numpy as np
+    if len(indices) == 0:
+        return True
+    return bool(np.all(np.diff(indices.astype(np.int64)) == 1))
