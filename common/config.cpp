@@ -29,6 +29,8 @@ const std::map<std::string, std::vector<Unit>>& unit_table() {
       {"mass", {{"kg", 1.0}, {"t", 1e3}}},
       {"damping", {{"N*s/m", 1.0}, {"N s/m", 1.0}, {"Ns/m", 1.0}, {"kN*s/m", 1e3}, {"N*s/mm", 1e3}}},
       {"time", {{"s", 1.0}, {"ms", 1e-3}}},
+      {"velocity", {{"m/s", 1.0}, {"mm/s", 1e-3}}},
+      {"acceleration", {{"m/s^2", 1.0}, {"mm/s^2", 1e-3}}},
       {"ratio", {{"%", 0.01}}},
       {"angle", {{"rad", 1.0}, {"deg", M_PI / 180.0}}},
       {"rot_stiffness", {{"N*m/rad", 1.0}, {"kN*m/rad", 1e3}}},
@@ -381,6 +383,10 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
         lbcb ? f.array6("stroke_limit", {0.0508, 0.0508, 0.0254, 0.0254, 0.0254, 0.0254}, "length", 0.0, 10.0, true)
              : f.array6("stroke_limit", kTable1Pose, "pose", 0.0, 10.0, true);
     t.controller.pose_limit = f.array6("pose_limit", kTable1Pose, "pose", 0.0, 10.0, true);
+    t.controller.ramp_hold_s = f.number("ramp_hold", 0.25, "time", 0.0, 60.0);
+    // Units: the strokes' (m, or rad for rotations with plant.model axis).
+    t.controller.ramp_velocity = f.number("ramp_velocity", 0.005, "velocity", 0.0, 1.0, true);
+    t.controller.ramp_acceleration = f.number("ramp_acceleration", 0.05, "acceleration", 0.0, 100.0, true);
     t.controller.target_late_hold_s = f.number("target_late_hold", 0.1, "time", 0.0, 3600.0, true);
     f.finish();
   }

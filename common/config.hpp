@@ -69,6 +69,10 @@ struct TestDefinition {
     std::string compensation = "none";
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
     Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
+    // After an interlock, an abort or a lost numsub: hold, then ramp to rest.
+    double ramp_hold_s = 0.25;
+    double ramp_velocity = 0.005;      // m/s, the farthest actuator
+    double ramp_acceleration = 0.05;   // m/s^2
     // Realtime: how long the loop may hold at an interval's end waiting for its
     // Target (event-driven slow-down) before it stops the test.
     double target_late_hold_s = 0.1;

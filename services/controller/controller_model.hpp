@@ -72,6 +72,59 @@ class TargetInterpolator {
   Vec6 last_cmd_{}, c0_{};    // the commands at those ticks
 };
 
+// Brings the actuators from where they are to rest (zero stroke) after a
+// hold, along a straight line in stroke space with a trapezoidal speed
+// profile: the actuator with the farthest to go moves at most v_max and
+// accelerates at most a_max; the others move proportionally slower. Never a
+// step: this is what an interlock, an abort or a lost numsub ends in.
+class RampDown {
+ public:
+  void start(const Vec6& from, double hold_s, double v_max, double a_max, double dt) noexcept {
+    from_ = from;
+    distance_ = 0.0;
+    for (double f : from) distance_ = std::max(distance_, std::abs(f));
+    hold_ticks_ = static_cast<long>(std::ceil(hold_s / dt));
+    v_max_ = v_max;
+    a_max_ = a_max;
+    dt_ = dt;
+    travelled_ = 0.0;
+    speed_ = 0.0;
+    active_ = true;
+  }
+  bool active() const noexcept { return active_; }
+
+  // Command for the next tick; false once at rest (out is then zero).
+  bool next(Vec6& out) noexcept {
+    if (!active_) {
+      out.fill(0.0);
+      return false;
+    }
+    if (hold_ticks_ > 0) {
+      --hold_ticks_;
+      out = from_;
+      return true;
+    }
+    const double remaining = distance_ - travelled_;
+    // Decelerate when the stopping distance reaches what is left.
+    if (speed_ * speed_ / (2.0 * a_max_) >= remaining) {
+      speed_ = std::max(speed_ - a_max_ * dt_, a_max_ * dt_);
+    } else {
+      speed_ = std::min(speed_ + a_max_ * dt_, v_max_);
+    }
+    travelled_ = std::min(distance_, travelled_ + speed_ * dt_);
+    const double s = distance_ > 0.0 ? 1.0 - travelled_ / distance_ : 0.0;
+    for (int i = 0; i < 6; ++i) out[i] = from_[i] * s;
+    if (travelled_ >= distance_) active_ = false;
+    return true;
+  }
+
+ private:
+  Vec6 from_{};
+  double distance_ = 0.0, v_max_ = 0.0, a_max_ = 0.0, dt_ = 0.0, travelled_ = 0.0, speed_ = 0.0;
+  long hold_ticks_ = 0;
+  bool active_ = false;
+};
+
 enum class LimitCheck { ok, non_finite, stroke_limit };
 
 // Checks the strokes against +-limit; returns the first violation and its

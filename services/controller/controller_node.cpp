@@ -11,7 +11,9 @@
 // predicted, then the interval is held at its end (slow-down) and after a
 // bound the test stops with the actuators holding their last command.
 #include <cmath>
+#include <atomic>
 #include <memory>
+#include <mutex>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -100,6 +102,7 @@ class Controller {
   ~Controller() { node_.stop_status(); }
 
   int run() {
+    node_.set_status_hook([this] { on_status(); });
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");
     if (!node_.wait_for_start({&command_writer_, &restoring_writer_}, {&target_reader_, &daq_reader_})) {
@@ -116,8 +119,7 @@ class Controller {
     interp_.begin(ring_[0]);
     if (node_.mode() == Mode::lockstep) {
       while (tick(true)) {
-        if ((tick_ & 1023) == 0 && node_.abort_requested()) stop_ = Stop::aborted;
-        if (stop_ != Stop::none) break;
+        if ((tick_ & 1023) == 0 && stop_ == Stop::none && node_.abort_requested()) halt(Stop::aborted);
       }
     } else {
       for (const std::string& w : rt::configure_current_thread(
@@ -127,10 +129,7 @@ class Controller {
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
       loop.run([this](std::uint64_t cycle) noexcept {
-        if ((cycle & 255) == 255 && node_.abort_requested()) {
-          stop_ = Stop::aborted;
-          return false;
-        }
+        if ((cycle & 255) == 255 && stop_ == Stop::none && node_.abort_requested()) halt(Stop::aborted);
         return tick(false);
       });
       node_.log(fmt::format("realtime loop: {} cycles, {} overruns, wake-up late p99 {:.1f} us max {:.1f} us",
@@ -151,30 +150,25 @@ class Controller {
     switch (read_daq(tick_ - 1, blocking)) {
       case Daq::ok: break;
       case Daq::none: return true;  // no scan yet: nothing to measure, command nothing
-      case Daq::lost: return false;
+      case Daq::lost: return false;  // no plant: nothing can be moved any more
     }
+    if (ramp_started_) return ramp_tick();  // stopping: only the ramp from here on
     const Vec6 ext = to_vec(daq_.ext);
-    if (!kin_->forward(ext, x_meas_)) {
-      stop_ = Stop::fk_failed;
-      return false;
-    }
+    if (!kin_->forward(ext, x_meas_)) return halt(Stop::fk_failed);
     kin_->force(x_meas_, to_vec(daq_.force), r_meas_);
 
     if (j_ == 1 && !restoring_sent_) {
       send_restoring(interp_.from());
       restoring_sent_ = true;
       node_.set_progress(k_ + 1, n_steps_ + 1);
-      if (k_ >= n_steps_) {
-        stop_ = Stop::done;
-        return false;
-      }
+      if (k_ >= n_steps_) return halt(Stop::done);  // the record is over: to rest
     }
 
     // update: the interval's end target, predicted until it arrives.
     drain_targets();
     if (!interp_.has_next()) {
       if (blocking) {
-        if (!wait_target(k_ + 1)) return false;
+        if (!wait_target(k_ + 1)) return halt(stop_);
       } else if (j_ >= 2 && !late_counted_) {
         late_counted_ = true;
         ++late_targets_;
@@ -185,26 +179,14 @@ class Controller {
     int index = -1;
     switch (check_strokes(x_cmd_, t_.controller.pose_limit, index)) {
       case LimitCheck::ok: break;
-      case LimitCheck::non_finite:
-        stop_ = Stop::non_finite;
-        stop_index_ = index;
-        return false;
-      case LimitCheck::stroke_limit:
-        stop_ = Stop::pose_limit;
-        stop_index_ = index;
-        return false;
+      case LimitCheck::non_finite: return halt(Stop::non_finite, index);
+      case LimitCheck::stroke_limit: return halt(Stop::pose_limit, index);
     }
     kin_->inverse(x_cmd_, strokes_);
     switch (check_strokes(strokes_, t_.controller.stroke_limit, index)) {
       case LimitCheck::ok: break;
-      case LimitCheck::non_finite:
-        stop_ = Stop::non_finite;
-        stop_index_ = index;
-        return false;
-      case LimitCheck::stroke_limit:
-        stop_ = Stop::stroke_limit;
-        stop_index_ = index;
-        return false;
+      case LimitCheck::non_finite: return halt(Stop::non_finite, index);
+      case LimitCheck::stroke_limit: return halt(Stop::stroke_limit, index);
     }
 
     // write.
@@ -225,9 +207,46 @@ class Controller {
       late_counted_ = false;
       held_ticks_ = 0;
     } else if (++held_ticks_ > max_held_ticks_) {
-      stop_ = Stop::late_hold;
-      return false;
+      return halt(Stop::late_hold);
     }
+    return true;
+  }
+
+  // Stops the test: the actuators hold where they were last commanded, then
+  // ramp to rest (RampDown); the loop goes on until they are there. Real-time
+  // safe. The first reason is kept.
+  bool halt(Stop why, int index = -1) noexcept {
+    if (!ramp_started_) {
+      if (stop_ == Stop::none || stop_ == why) {
+        stop_ = why;
+        stop_index_ = index;
+      }
+      ramp_started_ = true;
+      // What the report needs, frozen: the loop goes on changing the rest.
+      h_x_cmd_ = x_cmd_;
+      h_strokes_ = strokes_;
+      h_ext_ = to_vec(daq_.ext);
+      h_k_ = k_;
+      h_held_ = held_ticks_;
+      node_.set_state(marths_SERVICE_HELD);
+      halted_.store(true, std::memory_order_release);
+      Vec6 from{};
+      for (int i = 0; i < 6; ++i) from[i] = command_.tick > 0 ? command_.stroke_cmd[i] : 0.0;
+      ramp_.start(from, t_.controller.ramp_hold_s, t_.controller.ramp_velocity, t_.controller.ramp_acceleration,
+                  1.0 / t_.control_rate_hz);
+    }
+    return true;
+  }
+
+  bool ramp_tick() noexcept {
+    Vec6 s{};
+    if (!ramp_.next(s)) return false;
+    command_.tick = tick_;
+    for (int i = 0; i < 6; ++i) command_.stroke_cmd[i] = s[i];
+    command_.send_time_ns = wall_ns();
+    if (command_writer_.write(command_)) command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    ++tick_;
+    ++ramp_ticks_;
     return true;
   }
 
@@ -368,29 +387,11 @@ class Controller {
                   fmt::format("{} Target samples had non-finite values and were not commanded", non_finite_targets_), k_);
     }
     const bool ok = stop_ == Stop::done;
-    std::string reason = describe(stop_);
-    static const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
-    if (stop_ == Stop::pose_limit) {
-      reason = fmt::format("{}: {} command {:.6g}, limit {:.6g} (m or rad); holding the last command", reason,
-                           kDof[stop_index_], x_cmd_[stop_index_], t_.controller.pose_limit[stop_index_]);
-      node_.event(marths_SEVERITY_FATAL, "interlock", reason, k_);
-    } else if (stop_ == Stop::stroke_limit || stop_ == Stop::non_finite) {
-      reason = fmt::format("{}: actuator {} command {:.6g} m, limit {:.6g} m; holding the last command",
-                           reason, stop_index_, strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
-      node_.event(marths_SEVERITY_FATAL, "interlock", reason, k_);
-    } else if (stop_ == Stop::peer_lost) {
-      reason = fmt::format("no {} within {:g} s", lost_topic_, t_.qos.step_timeout_s);
-      node_.event(marths_SEVERITY_ERROR, "peer_lost", reason, k_);
-    } else if (stop_ == Stop::late_hold) {
-      reason = fmt::format("{}: no Target({}) after {} held ticks (last Target seen: {}, last Restoring sent: {})",
-                           reason, k_ + 1, held_ticks_, last_target_step_, restoring_.step);
-      node_.event(marths_SEVERITY_ERROR, "late_hold", reason, k_);
-    } else if (stop_ == Stop::fk_failed) {
-      reason = fmt::format("{}: no pose from string pots [{:.6g} {:.6g} {:.6g} {:.6g} {:.6g} {:.6g}] m", reason,
-                           daq_.ext[0], daq_.ext[1], daq_.ext[2], daq_.ext[3], daq_.ext[4], daq_.ext[5]);
-      node_.event(marths_SEVERITY_FATAL, "fk_failed", reason, k_);
-    } else if (!ok) {
-      node_.event(marths_SEVERITY_ERROR, "stopped", reason, k_);
+    const std::string reason = report_halt();
+    if (ramp_started_) {
+      node_.log(fmt::format("actuators {} in {} ticks after holding {:g} s (velocity <= {:g}, acceleration <= {:g})",
+                            ramp_.active() ? "NOT brought to rest (plant lost)" : "ramped to rest", ramp_ticks_,
+                            t_.controller.ramp_hold_s, t_.controller.ramp_velocity, t_.controller.ramp_acceleration));
     }
     publish_state(ok ? marths_PHASE_DONE : marths_PHASE_ABORTED, reason);
     node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED,
@@ -398,6 +399,53 @@ class Controller {
     command_writer_.unregister(command_);
     restoring_writer_.unregister(restoring_);
     return ok ? 0 : 3;
+  }
+
+  // The Event of why the test stops, once: from the status thread as soon as
+  // the loop halts (the loop itself must not format or publish), or at the
+  // end at the latest. Returns the reason.
+  std::string report_halt() {
+    std::lock_guard lock(halt_mutex_);
+    if (halt_reported_) return halt_reason_;
+    halt_reported_ = true;
+    const bool ok = stop_ == Stop::done;
+    std::string reason = describe(stop_);
+    static const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
+    if (stop_ == Stop::pose_limit) {
+      reason = fmt::format("{}: {} command {:.6g}, limit {:.6g} (m or rad); holding the last command", reason,
+                           kDof[stop_index_], h_x_cmd_[stop_index_], t_.controller.pose_limit[stop_index_]);
+      node_.event(marths_SEVERITY_FATAL, "interlock", reason, h_k_);
+    } else if (stop_ == Stop::stroke_limit || stop_ == Stop::non_finite) {
+      reason = fmt::format("{}: actuator {} command {:.6g} m, limit {:.6g} m; holding the last command",
+                           reason, stop_index_, h_strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
+      node_.event(marths_SEVERITY_FATAL, "interlock", reason, h_k_);
+    } else if (stop_ == Stop::peer_lost) {
+      reason = fmt::format("no {} within {:g} s", lost_topic_, t_.qos.step_timeout_s);
+      node_.event(marths_SEVERITY_ERROR, "peer_lost", reason, h_k_);
+    } else if (stop_ == Stop::late_hold) {
+      reason = fmt::format("{}: no Target({}) after {} held ticks (last Target and Restoring: step {} and {})",
+                           reason, h_k_ + 1, h_held_, h_k_, h_k_);
+      node_.event(marths_SEVERITY_ERROR, "late_hold", reason, h_k_);
+    } else if (stop_ == Stop::fk_failed) {
+      reason = fmt::format("{}: no pose from string pots [{:.6g} {:.6g} {:.6g} {:.6g} {:.6g} {:.6g}] m", reason,
+                           h_ext_[0], h_ext_[1], h_ext_[2], h_ext_[3], h_ext_[4], h_ext_[5]);
+      node_.event(marths_SEVERITY_FATAL, "fk_failed", reason, h_k_);
+    } else if (!ok) {
+      node_.event(marths_SEVERITY_ERROR, "stopped", reason, h_k_);
+    }
+    halt_reason_ = reason;
+    return reason;
+  }
+
+  // Status thread, a few times a second: a halt is reported while the
+  // actuators are still ramping, so that others stop waiting and the Event is
+  // recorded even if this process is killed before the ramp ends.
+  void on_status() {
+    if (!halted_.load(std::memory_order_acquire) || stop_ == Stop::done) return;
+    if (ramp_state_published_) return;
+    ramp_state_published_ = true;
+    const std::string reason = report_halt();
+    publish_state(marths_PHASE_RAMP_DOWN, reason);
   }
 
   static constexpr std::size_t kRing = 64;
@@ -432,6 +480,16 @@ class Controller {
   int j_ = 1;
   bool restoring_sent_ = false, late_counted_ = false;
   int held_ticks_ = 0, max_held_ticks_ = 1;
+  RampDown ramp_;
+  bool ramp_started_ = false;
+  std::atomic<bool> halted_{false};
+  std::mutex halt_mutex_;
+  bool halt_reported_ = false, ramp_state_published_ = false;
+  std::string halt_reason_;
+  Vec6 h_x_cmd_{}, h_strokes_{}, h_ext_{};
+  std::uint64_t h_k_ = 0;
+  int h_held_ = 0;
+  std::uint64_t ramp_ticks_ = 0;
   Vec6 x_meas_{}, r_meas_{}, x_cmd_{}, strokes_{};
   Stop stop_ = Stop::none;
   int stop_index_ = -1;

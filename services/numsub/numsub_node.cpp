@@ -121,7 +121,7 @@ int run(Node& node) {
       }
       marths_TestState ts;
       while (state_reader.take(ts)) {
-        if (ts.phase == marths_PHASE_ABORTED) {
+        if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_RAMP_DOWN) {
           node.event(marths_SEVERITY_WARNING, "aborted", fmt::format("the controller stopped the test: {}", ts.reason), k);
           status = 3;
         }

@@ -240,7 +240,10 @@ class PlantNode {
     while (state_reader_.take(s)) {
       if (s.phase == marths_PHASE_DONE || s.phase == marths_PHASE_ABORTED) done_phase_ = s.phase;
     }
-    return done_phase_ != 0 || node_.abort_requested();
+    // Not on TestControl ABORT: the controller may still be ramping the
+    // actuators to rest; the plant follows the controller's TestState (or
+    // stops when its commands stop).
+    return done_phase_ != 0;
   }
 
   int report() {

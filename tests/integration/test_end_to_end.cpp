@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -139,6 +140,62 @@ TEST(EndToEnd, BadInputStopsBeforeAnythingStarts) {
   EXPECT_NE(r.output.find("short.AT2"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("marths-numsub"), std::string::npos) << "no service should have started:\n" << r.output;
   std::filesystem::remove_all(out);
+}
+
+TEST(EndToEnd, CommandPastALimitHoldsRampsToRestAndSaysSo) {
+  // 60 % El Centro asks the box for about 0.2 m in x: the controller refuses
+  // the first command past the Table 1 limit (50.8 mm), holds, ramps the
+  // actuators to rest, and the test ends with a message naming the limit.
+  const auto out = fresh_dir("marths_e2e_limit");
+  const Result r = run(kExample + " --out " + out.string() +
+                       " --no-progress --set test.domain_id=53 --set test.duration=8 --set ground_motion.scale=0.6");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("interlock"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("past its limit"), std::string::npos) << r.output;
+  const std::string s = read_file(out / "summary.json");
+  EXPECT_NE(s.find("\"code\": \"interlock\""), std::string::npos) << "the Event is in the summary:\n" << s;
+  const std::string log = read_file(out / "controller.log");
+  EXPECT_NE(log.find("ramped to rest"), std::string::npos) << log;
+  // The commands after the trip: no step larger than the ramp allows
+  // (5 mm/s at 4096 Hz: 1.2 um per tick), read from the record.
+  if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") == 0) {
+    const std::string check =
+        "/usr/bin/python3 -c \"import h5py, numpy as np, sys; f = h5py.File(sys.argv[1], 'r'); "
+        "c = np.array(f['ActuatorCommand/stroke_cmd']); c = c if c.shape[-1] == 6 else c.T; "
+        "d = np.abs(np.diff(c[-3000:], axis=0)).max(); print('max step in the last 3000 commands', d); "
+        "sys.exit(0 if d < 2e-6 and np.abs(c[-1]).max() < 1e-9 else 1)\" " + (out / "record.mat").string();
+    EXPECT_EQ(std::system(check.c_str()), 0);
+  }
+  std::filesystem::remove_all(out);
+}
+
+TEST(EndToEnd, KinematicsCommandRoundTrip) {
+  // ik then fk through the operator's command: the pose comes back.
+  FILE* p = popen((kBin + "/marths kinematics ik --json 0.012 -0.004 0.002 0.01 -0.02 0.015").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[4096] = {};
+  ASSERT_NE(fgets(buf, sizeof buf, p), nullptr);
+  pclose(p);
+  const std::string ik(buf);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(ik, m, std::regex("\"strokes\": \\[([^\\]]*)\\]"))) << ik;
+  std::string strokes = m[1];
+  std::replace(strokes.begin(), strokes.end(), ',', ' ');
+  p = popen((kBin + "/marths kinematics fk --json " + strokes).c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  ASSERT_NE(fgets(buf, sizeof buf, p), nullptr);
+  pclose(p);
+  const std::string fk(buf);
+  ASSERT_TRUE(std::regex_search(fk, m, std::regex("\"pose\": \\[([^\\]]*)\\]"))) << fk;
+  std::stringstream ss{m[1].str()};
+  const double expected[6] = {0.012, -0.004, 0.002, 0.01, -0.02, 0.015};
+  for (double e : expected) {
+    double v = 0;
+    char comma;
+    ss >> v;
+    ss >> comma;
+    EXPECT_NEAR(v, e, 1e-8) << fk;  // strokes printed to 9 significant digits
+  }
 }
 
 }  // namespace

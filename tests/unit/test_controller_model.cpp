@@ -68,6 +68,35 @@ TEST(TargetInterpolator, NoJumpWhenALateTargetArrivesInExpandedTime) {
   EXPECT_LT(max_step, 1.8e-5);
 }
 
+TEST(RampDown, HoldsThenReachesRestWithBoundedVelocityAndAcceleration) {
+  const double dt = 1.0 / 4096.0, v_max = 0.005, a_max = 0.05;
+  RampDown r;
+  const Vec6 from{0.02, -0.01, 0.0, 0.004, 0.0, 0.001};
+  r.start(from, 0.25, v_max, a_max, dt);
+  Vec6 x{}, prev = from;
+  double prev_v = 0.0, max_v = 0.0, max_a = 0.0;
+  int ticks = 0;
+  while (r.next(x)) {
+    ++ticks;
+    if (ticks <= 1024) {
+      EXPECT_EQ(x, from) << "holds for 0.25 s first";
+    }
+    const double v = std::abs(x[0] - prev[0]) / dt;  // x moves farthest
+    max_v = std::max(max_v, v);
+    max_a = std::max(max_a, std::abs(v - prev_v) / dt);
+    // Every axis moves in proportion: the ramp is a straight line.
+    EXPECT_NEAR(x[1] / from[1], x[0] / from[0], 1e-12);
+    prev = x;
+    prev_v = v;
+    ASSERT_LT(ticks, 100000);
+  }
+  EXPECT_EQ(x, Vec6{});
+  EXPECT_LE(max_v, v_max * (1 + 1e-9));
+  EXPECT_LE(max_a, a_max * (1 + 1e-6));
+  // 20 mm at 5 mm/s with 0.1 s ramps at each end: about 4.1 s plus the hold.
+  EXPECT_NEAR(ticks * dt, 0.25 + 0.02 / v_max + v_max / a_max, 0.01);
+}
+
 TEST(Limits, NeverPassesABreachOrNonFinite) {
   const Vec6 limit{0.05, 0.025, 0.025, 0.2, 0.2, 0.2};
   int index = 0;
