@@ -9,10 +9,13 @@ packages=(
   build-essential cmake pkg-config
   cyclonedds-dev cyclonedds-tools          # DDS C API, idlc, ddsperf
   libsundials-dev                          # ARKODE / CVODE 6.4
+  libsuitesparse-dev                       # KLU sparse solver
   libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev
-  libgtest-dev                             # tests
-  python3-numpy python3-scipy              # independent checks in tests
+  libhdf5-dev                              # the recorder's MAT v7.3 files
+  libgtest-dev libbenchmark-dev            # tests, benchmarks
+  python3-numpy python3-scipy python3-h5py python3-matplotlib  # checks, report plots
   rt-tests                                 # cyclictest, for the benchmarks
+  iptables libnetfilter-queue-dev          # multi-host tests in network namespaces
 )
 
 missing=()
