@@ -469,6 +469,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.qos.lease_s = f.number("lease", 1.0, "time", 0.0, 3600.0, true);
     t.qos.start_timeout_s = f.number("start_timeout", 20.0, "time", 0.0, 3600.0, true);
     t.qos.step_timeout_s = f.number("step_timeout", 5.0, "time", 0.0, 3600.0, true);
+    t.qos.flush_timeout_s = f.number("flush_timeout", 30.0, "time", 0.0, 3600.0, true);
     f.finish();
   }
   {

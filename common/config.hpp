@@ -109,6 +109,7 @@ struct TestDefinition {
     double lease_s = 1.0;
     double start_timeout_s = 20.0; // discovery and readiness
     double step_timeout_s = 5.0;   // lockstep: longest wait for a peer's sample
+    double flush_timeout_s = 30.0; // at exit: longest wait for readers to acknowledge
   } qos;
 
   struct Realtime {

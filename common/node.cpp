@@ -259,7 +259,15 @@ void Node::finish(marths_ServiceState final_state, const std::vector<const dds::
                   progress_.load(), total_.load()));
   stop_status();
   publish_status();
-  for (const auto* w : flush) (void)dds_wait_for_acks(w->handle(), DDS_SECS(2));
+  // A writer's history dies with its process: wait until every reliable
+  // reader (the recorder above all, which may lag behind) has acknowledged.
+  const auto bound = static_cast<dds_duration_t>(test_.qos.flush_timeout_s * 1e9);
+  for (const auto* w : flush) {
+    if (dds_wait_for_acks(w->handle(), bound) != DDS_RETCODE_OK) {
+      log(fmt::format("{}: not every reader acknowledged within {:g} s; samples may be missing from the record",
+                      w->topic_name(), test_.qos.flush_timeout_s));
+    }
+  }
   (void)dds_wait_for_acks(status_writer_.handle(), DDS_SECS(2));
   (void)dds_wait_for_acks(event_writer_.handle(), DDS_SECS(2));
 }
