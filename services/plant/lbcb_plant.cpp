@@ -1,4 +1,5 @@
 #include "services/plant/lbcb_plant.hpp"
+#include "services/plant/param_checks.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -14,6 +15,12 @@
 
 namespace marths::plant {
 namespace {
+
+using checks::fail;
+using checks::number;
+using checks::require_finite;
+using checks::require_non_negative;
+using checks::require_positive;
 
 using Mat3 = Eigen::Matrix3d;
 using V3 = Eigen::Vector3d;
@@ -35,29 +42,6 @@ constexpr double kLambdaH = 0.25;
 // RK4's stability boundary on the real axis is 2.785; keep a margin when the
 // user fixes the substep count.
 constexpr double kLambdaHMax = 2.5;
-
-std::string number(double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  if (res.ec != std::errc{}) return "?";
-  return std::string(buf, res.ptr);
-}
-
-[[noreturn]] void fail(const std::string& what, double v, std::string_view rule) {
-  throw std::invalid_argument(what + " = " + number(v) + ": " + std::string(rule));
-}
-
-void require_finite(const std::string& what, double v) {
-  if (!std::isfinite(v)) fail(what, v, "must be finite");
-}
-void require_positive(const std::string& what, double v) {
-  require_finite(what, v);
-  if (!(v > 0.0)) fail(what, v, "must be > 0");
-}
-void require_non_negative(const std::string& what, double v) {
-  require_finite(what, v);
-  if (!(v >= 0.0)) fail(what, v, "must be >= 0");
-}
 
 std::string field(std::string_view group, int i, std::string_view name) {
   std::string s = "lbcb_plant.";

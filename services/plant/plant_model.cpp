@@ -1,4 +1,5 @@
 #include "services/plant/plant_model.hpp"
+#include "services/plant/param_checks.hpp"
 
 #include <algorithm>
 #include <cassert>
@@ -16,6 +17,12 @@
 
 namespace marths::plant {
 namespace {
+
+using checks::fail;
+using checks::number;
+using checks::require_finite;
+using checks::require_non_negative;
+using checks::require_positive;
 
 using Mat5 = Eigen::Matrix<double, 5, 5>;
 using Col5 = Eigen::Matrix<double, 5, 1>;
@@ -107,13 +114,6 @@ double pow2_near(double v) {
   return std::ldexp(1.0, e);
 }
 
-std::string number(double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  if (res.ec != std::errc{}) return "?";
-  return std::string(buf, res.ptr);
-}
-
 std::string field(std::string_view group, int i, std::string_view name) {
   std::string s = "plant.";
   s += group;
@@ -122,24 +122,6 @@ std::string field(std::string_view group, int i, std::string_view name) {
   s += "].";
   s += name;
   return s;
-}
-
-[[noreturn]] void fail(const std::string& what, double v, std::string_view rule) {
-  throw std::invalid_argument(what + " = " + number(v) + ": " + std::string(rule));
-}
-
-void require_finite(const std::string& what, double v) {
-  if (!std::isfinite(v)) fail(what, v, "must be finite");
-}
-
-void require_positive(const std::string& what, double v) {
-  require_finite(what, v);
-  if (!(v > 0.0)) fail(what, v, "must be > 0");
-}
-
-void require_non_negative(const std::string& what, double v) {
-  require_finite(what, v);
-  if (!(v >= 0.0)) fail(what, v, "must be >= 0");
 }
 
 void validate_sensor(std::string_view group, int i, const SensorParams& s) {
