@@ -377,6 +377,14 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   {
     Fields f = top.sub("controller");
     t.controller.compensation = f.text("compensation", "none", {"none"});
+    if (const std::string c = f.text("calibration", ""); !c.empty()) {
+      const std::filesystem::path cp(c);
+      t.controller.calibration = cp.is_absolute() ? cp : (base / cp).lexically_normal();
+      if (!std::filesystem::exists(t.controller.calibration)) {
+        f.fail(f.field("calibration"), fmt::format("'{}' does not exist", t.controller.calibration.string()),
+               f.raw("calibration"));
+      }
+    }
     // Paper 3.1: X actuators 101.6 mm (+-50.8), the others 50.8 mm (+-25.4).
     // With one actuator per DOF the "strokes" are the pose itself.
     t.controller.stroke_limit =
@@ -487,6 +495,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   // the hash, does not depend on the working directory.
   root["ground_motion"]["file"] = t.ground_motion.file.string();
   if (lbcb) root["plant"]["lbcb"]["pins"] = t.plant.lbcb.pins.string();
+  if (!t.controller.calibration.empty()) root["controller"]["calibration"] = t.controller.calibration.string();
   YAML::Emitter out;
   out << root;
   t.canonical_yaml = out.c_str();

@@ -18,22 +18,34 @@ target_include_directories(marths_plant_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen marths_lbcb)
 marths_warnings(marths_plant_model)
 
+# Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its file.
+find_package(Ceres REQUIRED)
+add_library(marths_calibrate calibrate/calibration.cpp)
+target_include_directories(marths_calibrate PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_calibrate PUBLIC marths_plant_model marths_lbcb yaml-cpp PRIVATE Ceres::ceres)
+marths_warnings(marths_calibrate)
+
+# The emulated box's parameters from a test definition.
+add_library(marths_plant_config plant/lbcb_config.cpp)
+target_link_libraries(marths_plant_config PUBLIC marths_common marths_plant_model)
+marths_warnings(marths_plant_config)
+
 # Services: one executable each.
 add_executable(marths-numsub numsub/numsub_node.cpp)
 target_link_libraries(marths-numsub PRIVATE marths_common marths_numsub_model)
 marths_warnings(marths-numsub)
 
 add_executable(marths-controller controller/controller_node.cpp)
-target_link_libraries(marths-controller PRIVATE marths_common)
+target_link_libraries(marths-controller PRIVATE marths_common marths_calibrate)
 marths_warnings(marths-controller)
 
 add_executable(marths-plant plant/plant_node.cpp)
-target_link_libraries(marths-plant PRIVATE marths_common marths_plant_model)
+target_link_libraries(marths-plant PRIVATE marths_common marths_plant_model marths_plant_config)
 marths_warnings(marths-plant)
 
 add_executable(marths launcher/main.cpp launcher/run.cpp launcher/summary.cpp launcher/ctl.cpp
-  launcher/monitor.cpp launcher/report.cpp launcher/kinematics_cmd.cpp)
-target_link_libraries(marths PRIVATE marths_common)
+  launcher/monitor.cpp launcher/report.cpp launcher/kinematics_cmd.cpp launcher/calibrate_cmd.cpp)
+target_link_libraries(marths PRIVATE marths_common marths_calibrate marths_plant_config)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # `marths report` also looks beside the binary; this is the source tree's copy.
 target_compile_definitions(marths PRIVATE MARTHS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py")

@@ -89,3 +89,7 @@ if(benchmark_FOUND)
   add_executable(bench_numsub bench/bench_numsub.cpp)
   target_link_libraries(bench_numsub PRIVATE marths_numsub_model benchmark::benchmark)
 endif()
+
+# Quasi-static calibration of the emulated box against the paper's bounds.
+marths_test(test_calibration unit unit/test_calibration.cpp)
+target_link_libraries(test_calibration PRIVATE marths_calibrate)

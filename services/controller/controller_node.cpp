@@ -23,6 +23,7 @@
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 #include "common/node.hpp"
+#include "services/calibrate/calibration.hpp"
 #include "services/controller/controller_model.hpp"
 
 namespace marths::controller {
@@ -49,6 +50,10 @@ const char* describe(Stop s) {
 // geometry differs by the pin errors (what calibration will correct).
 std::unique_ptr<kinematics::Kinematics> make_kinematics(const TestDefinition& t) {
   if (t.plant.model == "axis") return std::make_unique<kinematics::AxisKinematics>();
+  if (!t.controller.calibration.empty()) {
+    const calibrate::Calibration c = calibrate::load_calibration(t.controller.calibration.string());
+    return std::make_unique<lbcb::LbcbKinematics>(c.actuators, c.string_pots);
+  }
   const lbcb::Geometry nominal = lbcb::load_pin_file(t.plant.lbcb.pins.string());
   return std::make_unique<lbcb::LbcbKinematics>(
       nominal, lbcb::string_pots_along_axes(nominal, t.plant.lbcb.string_pot_offset));

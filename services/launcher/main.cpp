@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "common/config.hpp"
+#include "services/launcher/calibrate_cmd.hpp"
 #include "services/launcher/ctl.hpp"
 #include "services/launcher/kinematics_cmd.hpp"
 #include "services/launcher/monitor.hpp"
@@ -72,12 +73,21 @@ int main(int argc, char** argv) {
   fk_cmd->add_option("--sensors", kin.sensors, "readings are: actuators | string-pots")
       ->check(CLI::IsMember({"actuators", "string-pots"}));
 
+  marths::launcher::CalibrateOptions cal;
+  CLI::App* cal_cmd = app.add_subcommand("calibrate", "quasi-static calibration of the (emulated) LBCB, paper 3.3 ii");
+  cal_cmd->add_option("test", cal.test, "test definition (YAML), plant.model lbcb")->required()->check(CLI::ExistingFile);
+  cal_cmd->add_option("--out", cal.out, "output folder (calibration.yaml, summary.json)")->required();
+  cal_cmd->add_option("--set", cal.sets, "override a test field: key.path=value (repeatable)");
+  cal_cmd->add_option("--poses", cal.fit_poses, "poses of the fitting pattern");
+  cal_cmd->add_option("--validation-poses", cal.validation_poses, "poses of the validation pattern");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
     if (*ctl_cmd) return marths::launcher::ctl(ctl);
     if (*mon_cmd) return marths::launcher::monitor(mon);
     if (*rep_cmd) return marths::launcher::report(rep);
+    if (*cal_cmd) return marths::launcher::calibrate(cal);
     if (*kin_cmd) {
       kin.direction = *ik_cmd ? "ik" : "fk";
       std::copy(kin_values.begin(), kin_values.end(), kin.values.begin());

@@ -169,6 +169,25 @@ TEST(EndToEnd, CommandPastALimitHoldsRampsToRestAndSaysSo) {
   std::filesystem::remove_all(out);
 }
 
+TEST(EndToEnd, CalibrateThenRunWithTheCalibration) {
+  // Paper 3.3 ii through the operator's command, then the controller loads
+  // the file and the example still runs within the band.
+  const auto out = fresh_dir("marths_e2e_calibrate");
+  const std::string cmd = kBin + "/marths calibrate " + kExample + " --out " + out.string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string c = read_file(out / "summary.json");
+  EXPECT_NE(c.find("\"within_bounds\": true"), std::string::npos) << c;
+  const Result r = run(kExample + " --out " + (out / "run").string() +
+                       " --no-progress --set test.domain_id=54 --set test.duration=10"
+                       " --set controller.calibration=" + (out / "calibration.yaml").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string s = read_file(out / "run" / "summary.json");
+  EXPECT_EQ(number(s, "steps_completed"), number(s, "steps_planned"));
+  EXPECT_GE(number(s, "rms_error_pct"), 7.0);
+  EXPECT_LE(number(s, "rms_error_pct"), 12.0);
+  std::filesystem::remove_all(out);
+}
+
 TEST(EndToEnd, KinematicsCommandRoundTrip) {
   // ik then fk through the operator's command: the pose comes back.
   FILE* p = popen((kBin + "/marths kinematics ik --json 0.012 -0.004 0.002 0.01 -0.02 0.015").c_str(), "r");

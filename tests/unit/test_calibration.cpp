@@ -1,0 +1,263 @@
+#include "services/calibrate/calibration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace marths::calibrate {
+namespace {
+
+constexpr double kDt = 1.0 / 1024.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
+// Paper bounds (3.3 ii).
+constexpr double kCmdT = 0.25e-3, kCmdR = 0.05 * kDeg;
+constexpr double kMeasT = 0.20e-3, kMeasR = 0.03 * kDeg;
+const std::string kPins = std::string(MARTHS_DATA_DIR) + "/lbcb/small_lbcb_pin_positions_in.txt";
+
+constexpr int kFitPoses = 60;
+constexpr int kValidationPoses = 30;
+
+void print(const char* what, const Evaluation& e) {
+  std::printf(
+      "%-6s command: max %.4f mm %.4f deg, rms %.4f mm %.4f deg | measurement: max %.4f mm "
+      "%.4f deg, rms %.4f mm %.4f deg (%d FK failures)\n",
+      what, e.command.max_translation * 1e3, e.command.max_rotation / kDeg,
+      e.command.rms_translation * 1e3, e.command.rms_rotation / kDeg,
+      e.measurement.max_translation * 1e3, e.measurement.max_rotation / kDeg,
+      e.measurement.rms_translation * 1e3, e.measurement.rms_rotation / kDeg,
+      e.forward_failures);
+}
+
+// One calibration campaign for the whole suite: it is the expensive part.
+class CalibrationCampaign : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto t0 = std::chrono::steady_clock::now();
+    nominal_ = new Calibration;
+    nominal_->actuators = lbcb::load_pin_file(kPins);
+    nominal_->string_pots = lbcb::string_pots_along_axes(nominal_->actuators);
+    // As built: pin errors 3 mm std, seed 1 (actuators) and 2 (string pots).
+    const plant::LbcbPlantParams p = plant::LbcbPlantParams::small_lbcb(kPins, 0.003, 1);
+    plant_ = new plant::LbcbPlant(p, kDt);
+    driver_ = new QuasiStaticDriver(*plant_, DriverOptions{});
+
+    const lbcb::LbcbKinematics kin(nominal_->actuators, nominal_->string_pots);
+    const auto range = default_pattern_range();
+    const auto fit_pattern = random_pattern(kFitPoses, range, 11, kin, p.capacity);
+    const auto val_pattern = random_pattern(kValidationPoses, range, 12, kin, p.capacity);
+
+    before_ = new Evaluation(evaluate(*driver_, val_pattern, *nominal_));
+    const std::vector<Sample> samples = driver_->run(fit_pattern, nominal_->actuators);
+    max_speed_ = 0.0;
+    for (const Sample& s : samples) max_speed_ = std::max(max_speed_, s.residual_speed);
+    FitOptions fo;
+    fo.frame_stiffness = p.frame_stiffness;
+    fitted_ = new Calibration(fit_calibration(*nominal_, samples, fo, &pots_, &acts_));
+    after_ = new Evaluation(evaluate(*driver_, val_pattern, *fitted_));
+    // The alternative: fit the actuators to the true lengths LVDT − f/k_frame.
+    fo.subtract_frame_yield = true;
+    Calibration alt = *fitted_;
+    alt.actuators = fit_actuators(nominal_->actuators, samples, fo);
+    after_frame_ = new Evaluation(evaluate(*driver_, val_pattern, alt));
+    // Pin recovery, for the report.
+    for (int i = 0; i < lbcb::kLegs; ++i) {
+      pin_err_act_ = std::max({pin_err_act_, (fitted_->actuators.fixed[i] - p.actuators.fixed[i]).norm(),
+                               (fitted_->actuators.platform[i] - p.actuators.platform[i]).norm()});
+      pin_err_pot_ = std::max({pin_err_pot_, (fitted_->string_pots.fixed[i] - p.string_pots.fixed[i]).norm(),
+                               (fitted_->string_pots.platform[i] - p.string_pots.platform[i]).norm()});
+    }
+    seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  static void TearDownTestSuite() {
+    delete after_frame_;
+    delete after_;
+    delete before_;
+    delete fitted_;
+    delete driver_;
+    delete plant_;
+    delete nominal_;
+  }
+
+  static inline Calibration* nominal_ = nullptr;
+  static inline Calibration* fitted_ = nullptr;
+  static inline plant::LbcbPlant* plant_ = nullptr;
+  static inline QuasiStaticDriver* driver_ = nullptr;
+  static inline Evaluation* before_ = nullptr;
+  static inline Evaluation* after_ = nullptr;
+  static inline Evaluation* after_frame_ = nullptr;
+  static inline FitSummary pots_{};
+  static inline FitSummary acts_{};
+  static inline double max_speed_ = 0.0;
+  static inline double pin_err_act_ = 0.0;
+  static inline double pin_err_pot_ = 0.0;
+  static inline double seconds_ = 0.0;
+};
+
+TEST_F(CalibrationCampaign, FittedGeometryMeetsThePaperBounds) {
+  print("before", *before_);
+  print("after", *after_);
+  print("after*", *after_frame_);
+  std::printf("  (* actuators fitted to LVDT - f/k_frame)\n");
+  std::printf("fit: pots rms %.2f um (%d it), actuators rms %.2f um (%d it); "
+              "max pin error vs as-built: actuators %.3f mm, pots %.3f mm; "
+              "max residual speed %.2g; campaign %.1f s\n",
+              pots_.rms_residual * 1e6, pots_.iterations, acts_.rms_residual * 1e6,
+              acts_.iterations, pin_err_act_ * 1e3, pin_err_pot_ * 1e3, max_speed_, seconds_);
+  EXPECT_TRUE(pots_.usable);
+  EXPECT_TRUE(acts_.usable);
+  EXPECT_LT(max_speed_, 1e-5);  // quasi-static: settled at the scans
+  EXPECT_EQ(after_->forward_failures, 0);
+  EXPECT_EQ(after_->command.count, kValidationPoses);
+  EXPECT_EQ(after_->measurement.count, kValidationPoses);
+  EXPECT_LT(after_->command.max_translation, kCmdT);
+  EXPECT_LT(after_->command.max_rotation, kCmdR);
+  EXPECT_LT(after_->measurement.max_translation, kMeasT);
+  EXPECT_LT(after_->measurement.max_rotation, kMeasR);
+  // Fitting the actuators to the true lengths (LVDT − f/k_frame) meets them too.
+  EXPECT_LT(after_frame_->command.max_translation, kCmdT);
+  EXPECT_LT(after_frame_->command.max_rotation, kCmdR);
+}
+
+// The same campaign (smaller) on other as-built boxes: not tuned to one draw.
+TEST(CalibrationRobustness, OtherPinErrorDrawsMeetTheBounds) {
+  Calibration nominal;
+  nominal.actuators = lbcb::load_pin_file(kPins);
+  nominal.string_pots = lbcb::string_pots_along_axes(nominal.actuators);
+  const lbcb::LbcbKinematics kin(nominal.actuators, nominal.string_pots);
+  for (std::uint64_t seed : {3u, 5u, 7u}) {
+    const plant::LbcbPlantParams p = plant::LbcbPlantParams::small_lbcb(kPins, 0.003, seed);
+    plant::LbcbPlant plant(p, kDt);
+    QuasiStaticDriver driver(plant, DriverOptions{});
+    const auto range = default_pattern_range();
+    const auto fit = random_pattern(40, range, 100 + seed, kin, p.capacity);
+    const auto val = random_pattern(20, range, 200 + seed, kin, p.capacity);
+    FitOptions fo;
+    fo.frame_stiffness = p.frame_stiffness;
+    const Calibration cal = fit_calibration(nominal, driver.run(fit, nominal.actuators), fo);
+    const Evaluation before = evaluate(driver, val, nominal);
+    const Evaluation after = evaluate(driver, val, cal);
+    std::printf("pin seed %llu:\n", static_cast<unsigned long long>(seed));
+    print("before", before);
+    print("after", after);
+    EXPECT_LT(after.command.max_translation, kCmdT) << seed;
+    EXPECT_LT(after.command.max_rotation, kCmdR) << seed;
+    EXPECT_LT(after.measurement.max_translation, kMeasT) << seed;
+    EXPECT_LT(after.measurement.max_rotation, kMeasR) << seed;
+    EXPECT_GT(before.command.max_translation, 2.0 * after.command.max_translation) << seed;
+    EXPECT_GT(before.measurement.max_translation, 2.0 * after.measurement.max_translation) << seed;
+  }
+}
+
+TEST_F(CalibrationCampaign, NominalGeometryIsClearlyWorse) {
+  EXPECT_EQ(before_->forward_failures, 0);
+  EXPECT_GT(before_->command.max_translation, 3.0 * kCmdT);
+  EXPECT_GT(before_->measurement.max_translation, 3.0 * kMeasT);
+  EXPECT_GT(before_->command.max_rotation, after_->command.max_rotation);
+  EXPECT_GT(before_->measurement.max_rotation, after_->measurement.max_rotation);
+}
+
+TEST_F(CalibrationCampaign, SaveLoadRoundTripIsExact) {
+  const std::string path = ::testing::TempDir() + "calibration_roundtrip.yaml";
+  save_calibration(path, *fitted_);
+  const Calibration back = load_calibration(path);
+  for (int i = 0; i < lbcb::kLegs; ++i) {
+    EXPECT_EQ(back.actuators.fixed[i], fitted_->actuators.fixed[i]) << i;
+    EXPECT_EQ(back.actuators.platform[i], fitted_->actuators.platform[i]) << i;
+    EXPECT_EQ(back.string_pots.fixed[i], fitted_->string_pots.fixed[i]) << i;
+    EXPECT_EQ(back.string_pots.platform[i], fitted_->string_pots.platform[i]) << i;
+  }
+}
+
+// ------------------------------------------------------------ load errors
+
+std::string write(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string good_text() {
+  Calibration c;
+  c.actuators = lbcb::load_pin_file(kPins);
+  c.string_pots = lbcb::string_pots_along_axes(c.actuators);
+  const std::string path = ::testing::TempDir() + "calibration_good.yaml";
+  save_calibration(path, c);
+  std::ifstream is(path);
+  return std::string(std::istreambuf_iterator<char>(is), {});
+}
+
+void expect_load_error(const std::string& path, const std::string& fragment1,
+                       const std::string& fragment2) {
+  try {
+    (void)load_calibration(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find(fragment1), std::string::npos) << m;
+    EXPECT_NE(m.find(fragment2), std::string::npos) << m;
+  }
+}
+
+std::string replace_line(std::string text, int line, const std::string& with) {
+  std::size_t pos = 0;
+  for (int l = 1; l < line; ++l) pos = text.find('\n', pos) + 1;
+  const std::size_t end = text.find('\n', pos);
+  return text.replace(pos, end - pos, with);
+}
+
+TEST(CalibrationFile, LoadErrorsNameFileAndLine) {
+  const std::string good = good_text();
+  // Line numbers of the file written by save_calibration: 1 comment,
+  // 2 format, 3 version, 4 actuators:, 5 X1:, 6 fixed, 7 platform, 8 X2: ...
+  ASSERT_NO_THROW(load_calibration(write("cal_ok.yaml", good)));
+  expect_load_error(::testing::TempDir() + "does_not_exist.yaml", "cannot open", "");
+  expect_load_error(write("cal_nan.yaml", replace_line(good, 6, "    fixed: [1, .nan, 0]")),
+                    ":6:", "not finite");
+  expect_load_error(write("cal_word.yaml", replace_line(good, 7, "    platform: [1, abc, 0]")),
+                    ":7:", "not a number: 'abc'");
+  expect_load_error(write("cal_two.yaml", replace_line(good, 7, "    platform: [1, 2]")),
+                    ":7:", "three numbers");
+  expect_load_error(write("cal_leg.yaml", replace_line(good, 8, "  X9:")), "no leg X2", ":");
+  expect_load_error(write("cal_yaml.yaml", replace_line(good, 6, "    fixed: [1, 2, 3")),
+                    "invalid YAML", ":");
+  expect_load_error(write("cal_fmt.yaml", replace_line(good, 2, "format: other")), ":2:",
+                    "format");
+  // Coincident pins: Geometry::validate, reported with file and line.
+  expect_load_error(
+      write("cal_pins.yaml", replace_line(replace_line(good, 6, "    fixed: [0, 0, 0]"), 7,
+                                          "    platform: [0, 0, 0]")),
+      ":6:", "actuators.X1: pins coincide");
+  std::string no_pots = good.substr(0, good.find("string_pots:"));
+  expect_load_error(write("cal_nopots.yaml", no_pots), "missing 'string_pots'", ":");
+}
+
+TEST(CalibrationPattern, StaysWithinRangeAndStrokes) {
+  const lbcb::Geometry g = lbcb::load_pin_file(kPins);
+  const lbcb::LbcbKinematics kin(g, lbcb::string_pots_along_axes(g));
+  const auto range = default_pattern_range();
+  EXPECT_NEAR(range[0], 0.03048, 1e-12);
+  EXPECT_NEAR(range[1], 0.01524, 1e-12);
+  EXPECT_NEAR(range[5], 7.0 * kDeg, 1e-12);
+  const lbcb::Capacity cap = lbcb::small_lbcb_capacity();
+  const auto pat = random_pattern(50, range, 3, kin, cap, 0.85);
+  ASSERT_EQ(pat.size(), 50u);
+  for (const Vec6& q : pat) {
+    for (int j = 0; j < 6; ++j) EXPECT_LE(std::abs(q[j]), range[j]);
+    Vec6 s{};
+    kin.inverse(q, s);
+    for (int i = 0; i < 6; ++i) EXPECT_LE(std::abs(s[i]), 0.85 * cap.stroke[i]);
+  }
+  EXPECT_THROW(random_pattern(5, range, 3, kin, cap, 0.0), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace marths::calibrate
