@@ -496,7 +496,7 @@ class Controller {
   int h_held_ = 0;
   std::uint64_t ramp_ticks_ = 0;
   Vec6 x_meas_{}, r_meas_{}, x_cmd_{}, strokes_{};
-  Stop stop_ = Stop::none;
+  std::atomic<Stop> stop_{Stop::none};  // read by the status thread too
   int stop_index_ = -1;
   const char* lost_topic_ = "";
   std::uint64_t late_targets_ = 0, stale_daq_ = 0, non_finite_targets_ = 0, no_daq_ticks_ = 0;
