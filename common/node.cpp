@@ -99,6 +99,12 @@ void Node::watch_loop(const rt::PeriodicLoop& loop) {
   loop_ = &loop;
 }
 
+void Node::watch_exec(const Histogram& exec, const std::atomic<std::uint64_t>& over_budget) {
+  std::lock_guard lock(mutex_);
+  exec_ = &exec;
+  over_budget_ = &over_budget;
+}
+
 void Node::set_detail(const std::string& d) {
   std::lock_guard lock(mutex_);
   detail_ = d;
@@ -152,6 +158,13 @@ void Node::publish_status() {
     st.loop.exec_max_ns = e.max();
     st.loop.wake_late_p99_ns = loop_->wake_late_histogram().quantile(0.99);
     st.loop.wake_late_max_ns = loop_->wake_late_histogram().max();
+  }
+  if (exec_) {
+    st.loop.cycles = exec_->count();
+    st.loop.overruns = over_budget_->load(std::memory_order_relaxed);
+    st.loop.exec_p50_ns = exec_->quantile(0.5);
+    st.loop.exec_p99_ns = exec_->quantile(0.99);
+    st.loop.exec_max_ns = exec_->max();
   }
   std::uint32_t n = 0;
   for (const Watched& w : watched_) {

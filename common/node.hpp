@@ -95,6 +95,10 @@ class Node {
   void watch(const dds::WriterBase& w, const EndpointStats& s);
   void watch(const dds::ReaderBase& r, const EndpointStats& s);
   void watch_loop(const rt::PeriodicLoop& loop);
+  // For an event-driven service (numsub): its per-step execution time and
+  // the steps that exceeded their budget, reported as the loop's exec time
+  // and overruns.
+  void watch_exec(const Histogram& exec, const std::atomic<std::uint64_t>& over_budget);
 
   void set_state(marths_ServiceState s) noexcept { state_.store(s, std::memory_order_relaxed); }
   void set_progress(std::uint64_t done, std::uint64_t total) noexcept {
@@ -153,6 +157,8 @@ class Node {
   };
   std::vector<Watched> watched_;
   const rt::PeriodicLoop* loop_ = nullptr;
+  const Histogram* exec_ = nullptr;
+  const std::atomic<std::uint64_t>* over_budget_ = nullptr;
   std::atomic<marths_ServiceState> state_{marths_SERVICE_STARTING};
   std::atomic<std::uint64_t> progress_{0}, total_{0};
   std::atomic<bool> aborted_{false};

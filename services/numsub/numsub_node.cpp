@@ -3,6 +3,7 @@
 // Restoring(k), integrate to k+1 with the measured force, publish Target(k+1).
 // The same loop serves lockstep and realtime; in realtime the controller's
 // clock sets the pace and late targets are the controller's to handle.
+#include <atomic>
 #include <cmath>
 
 #include <CLI/CLI.hpp>
@@ -52,6 +53,12 @@ int run(Node& node) {
   dds::Reader<marths_TestState> state_reader(node.participant(), node.state_topic, qos::state(t.name));
   dds::WaitSet ws(node.participant());
   ws.attach(restoring_reader);
+  // The step's own cost against its budget: one simulation step of wall time
+  // (less in practice: the controller needs the Target within a tick).
+  Histogram step_time;
+  std::atomic<std::uint64_t> over_budget{0};
+  const auto budget_ns = static_cast<std::int64_t>(1e9 / t.step_rate_hz());
+  node.watch_exec(step_time, over_budget);
   node.watch(target_writer, target_stats);
   node.watch(restoring_reader, restoring_stats);
   node.set_progress(0, n_steps + 1);
@@ -148,9 +155,24 @@ int run(Node& node) {
     node.set_progress(k + 1, n_steps + 1);
     if (k == n_steps) break;
     const double tk = static_cast<double>(k) * dt;
+    const std::int64_t t0 = monotonic_ns();
     integ.step(ground(gm, t.ground_motion.direction, tk), ground(gm, t.ground_motion.direction, tk + dt), r_e);
+    const std::int64_t spent = monotonic_ns() - t0;
+    step_time.add(spent);
+    if (spent > budget_ns) over_budget.fetch_add(1, std::memory_order_relaxed);
     ++k;
     publish(k);
+  }
+  node.log(fmt::format("integration step: p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} of {} steps over the "
+                       "{:.1f} us budget",
+                       static_cast<double>(step_time.quantile(0.5)) / 1e3,
+                       static_cast<double>(step_time.quantile(0.99)) / 1e3, static_cast<double>(step_time.max()) / 1e3,
+                       over_budget.load(), step_time.count(), static_cast<double>(budget_ns) / 1e3));
+  if (over_budget.load() > 0) {
+    node.event(marths_SEVERITY_WARNING, "step_budget",
+               fmt::format("{} integration steps took longer than one step of wall time ({:.1f} us)",
+                           over_budget.load(), static_cast<double>(budget_ns) / 1e3),
+               k);
   }
   node.finish(status == 0 ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&target_writer});
   target_writer.unregister(target);
