@@ -35,3 +35,10 @@ inline constexpr const char* kTestControl = "marths_TestControl";
 inline constexpr const char* kTestState = "marths_TestState";
 inline constexpr const char* kEvent = "marths_Event";
 }  // namespace marths::topic
+
+namespace marths {
+inline const char* state_name(marths_ServiceState s) {
+  static const char* names[] = {"starting", "ready", "running", "held", "done", "failed"};
+  return (s >= 0 && s <= 5) ? names[s] : "?";
+}
+}  // namespace marths

@@ -29,10 +29,6 @@ std::string topic_key(const char* t) {
   return s.rfind("marths_", 0) == 0 ? s.substr(7) : s;
 }
 
-const char* state_name(marths_ServiceState s) {
-  static const char* names[] = {"starting", "ready", "running", "held", "done", "failed"};
-  return (s >= 0 && s <= 5) ? names[s] : "?";
-}
 const char* phase_name(marths_TestPhase p) {
   static const char* names[] = {"idle", "armed", "running", "held", "ramp_down", "done", "aborted"};
   return (p >= 0 && p <= 6) ? names[p] : "?";

@@ -85,11 +85,6 @@ std::string tail_of(const std::string& path, int lines) {
   return out;
 }
 
-const char* state_name(marths_ServiceState s) {
-  static const char* names[] = {"starting", "ready", "running", "held", "done", "failed"};
-  return (s >= 0 && s <= 5) ? names[s] : "?";
-}
-
 }  // namespace
 
 int run(const RunOptions& o) {

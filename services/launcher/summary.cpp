@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "common/topics.hpp"
 #include "common/metrics.hpp"
 
 namespace marths::launcher {
@@ -70,11 +71,6 @@ std::map<std::string, TopicTotals> topic_totals(const SummaryInput& in) {
     }
   }
   return m;
-}
-
-const char* state_name(marths_ServiceState s) {
-  static const char* names[] = {"starting", "ready", "running", "held", "done", "failed"};
-  return (s >= 0 && s <= 5) ? names[s] : "?";
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <string>
 #include <string_view>
 
+#include "services/plant/plant_model.hpp"
+
 namespace marths::plant::checks {
 
 inline std::string number(double v) {
@@ -33,6 +35,15 @@ inline void require_positive(const std::string& what, double v) {
 inline void require_non_negative(const std::string& what, double v) {
   require_finite(what, v);
   if (!(v >= 0.0)) fail(what, v, "must be >= 0");
+}
+
+// A sensor channel; `base` names it, e.g. "plant.stroke[2]".
+inline void validate_sensor(const std::string& base, const SensorParams& s) {
+  require_positive(base + ".range", s.range);
+  require_non_negative(base + ".noise_std", s.noise_std);
+  if (s.bits < 2 || s.bits > 24) {
+    throw std::invalid_argument(base + ".bits = " + std::to_string(s.bits) + ": must be in [2, 24]");
+  }
 }
 
 }  // namespace marths::plant::checks

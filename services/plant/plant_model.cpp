@@ -125,12 +125,7 @@ std::string field(std::string_view group, int i, std::string_view name) {
 }
 
 void validate_sensor(std::string_view group, int i, const SensorParams& s) {
-  require_positive(field(group, i, "range"), s.range);
-  require_non_negative(field(group, i, "noise_std"), s.noise_std);
-  if (s.bits < 2 || s.bits > 24) {
-    throw std::invalid_argument(field(group, i, "bits") + " = " + std::to_string(s.bits) +
-                                ": must be in [2, 24]");
-  }
+  checks::validate_sensor("plant." + std::string(group) + "[" + std::to_string(i) + "]", s);
 }
 
 void validate_stability(int i, const ActuatorParams& act, const SpecimenParams& spec) {
