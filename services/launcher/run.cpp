@@ -3,9 +3,7 @@
 // writes the test's record and summary.
 #include "services/launcher/run.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,63 +25,14 @@
 #include "common/node.hpp"
 #include "common/qos.hpp"
 #include "common/topics.hpp"
+#include "services/launcher/process.hpp"
 #include "services/launcher/summary.hpp"
-
-extern char** environ;
 
 namespace marths::launcher {
 namespace {
 
 volatile sig_atomic_t g_interrupted = 0;
 void on_signal(int) { g_interrupted = 1; }
-
-struct Child {
-  std::string service;
-  pid_t pid = -1;
-  bool running = false;
-  int exit_code = -1;
-  std::string log;
-};
-
-std::filesystem::path self_dir() {
-  return std::filesystem::read_symlink("/proc/self/exe").parent_path();
-}
-
-Child spawn(const std::string& service, const std::vector<std::string>& args,
-            const std::filesystem::path& log) {
-  const std::filesystem::path exe = self_dir() / ("marths-" + service);
-  if (!std::filesystem::exists(exe)) {
-    throw std::runtime_error(fmt::format("cannot find {} (expected beside marths)", exe.string()));
-  }
-  std::vector<std::string> argv_s{exe.string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  Child c;
-  c.service = service;
-  c.log = log.string();
-  const int rc = posix_spawn(&c.pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error(fmt::format("cannot start {}: {}", exe.string(), std::strerror(rc)));
-  c.running = true;
-  return c;
-}
-
-std::string tail_of(const std::string& path, int lines) {
-  std::ifstream in(path);
-  std::vector<std::string> all;
-  for (std::string l; std::getline(in, l);) all.push_back(l);
-  std::string out;
-  for (std::size_t i = all.size() > static_cast<std::size_t>(lines) ? all.size() - lines : 0; i < all.size(); ++i)
-    out += "    " + all[i] + "\n";
-  return out;
-}
 
 }  // namespace
 
@@ -138,7 +87,7 @@ int run(const RunOptions& o) {
     recorder = spawn("recorder", rargs, std::filesystem::absolute(o.out) / "recorder.log");
   }
   std::vector<Child> children;
-  for (const char* s : {"plant", "controller", "numsub"}) {
+  for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
     children.push_back(spawn(s, args, std::filesystem::absolute(o.out) / fmt::format("{}.log", s)));
   }
   fmt::print("marths run: {} ({} mode), sim {:g} Hz, control {:g} Hz, output in {}\n", t.name,
@@ -197,7 +146,7 @@ int run(const RunOptions& o) {
     drain();
     reap();
     int ready = 0;
-    std::vector<std::string> expected{"numsub", "controller", "plant"};
+    std::vector<std::string> expected{o.source, "controller", "plant"};
     if (recorder) expected.push_back("recorder");
     for (const std::string& s : expected) {
       auto it = status.find(s);

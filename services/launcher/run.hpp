@@ -14,6 +14,7 @@ struct RunOptions {
   std::string dds_config = "auto";
   bool progress = true;
   bool recorder = true;            // start marths-recorder (DIR/record.mat)
+  std::string source = "numsub";   // the service that publishes Target and reads Restoring
 };
 
 // Returns the process exit code: 0 when every step completed.
