@@ -261,6 +261,30 @@ std::uint64_t fnv1a(const std::string& s) {
   return h;
 }
 
+std::uint64_t file_hash(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw ConfigError(fmt::format("{}: cannot read it to hash the test definition", p.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return fnv1a(ss.str());
+}
+
+// The hash of what a test means, not of where its files are: hosts hold the
+// same record and pin file under different folders, and must still agree.
+// Every value as written (after --set), with each referenced file replaced by
+// a hash of its bytes, so a different record under the same name disagrees.
+std::uint64_t content_hash(const YAML::Node& root, const TestDefinition& t) {
+  YAML::Node c = YAML::Clone(root);
+  auto by_content = [](const std::filesystem::path& p) { return fmt::format("fnv1a:{:016x}", file_hash(p)); };
+  c["ground_motion"]["file"] = by_content(t.ground_motion.file);
+  if (c["plant"] && c["plant"]["lbcb"] && !t.plant.lbcb.pins.empty())
+    c["plant"]["lbcb"]["pins"] = by_content(t.plant.lbcb.pins);
+  if (!t.controller.calibration.empty()) c["controller"]["calibration"] = by_content(t.controller.calibration);
+  YAML::Emitter out;
+  out << c;
+  return fnv1a(out.c_str());
+}
+
 }  // namespace
 
 int TestDefinition::ticks_per_step() const {
@@ -478,6 +502,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.qos.start_timeout_s = f.number("start_timeout", 20.0, "time", 0.0, 3600.0, true);
     t.qos.step_timeout_s = f.number("step_timeout", 5.0, "time", 0.0, 3600.0, true);
     t.qos.flush_timeout_s = f.number("flush_timeout", 30.0, "time", 0.0, 3600.0, true);
+    t.qos.link_latency_s = f.number("link_latency", 0.0, "time", 0.0, 10.0);
     f.finish();
   }
   {
@@ -499,7 +524,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   YAML::Emitter out;
   out << root;
   t.canonical_yaml = out.c_str();
-  t.hash = fnv1a(t.canonical_yaml);
+  t.hash = content_hash(root, t);
   return t;
 }
 

@@ -111,6 +111,10 @@ struct TestDefinition {
     double start_timeout_s = 20.0; // discovery and readiness
     double step_timeout_s = 5.0;   // lockstep: longest wait for a peer's sample
     double flush_timeout_s = 30.0; // at exit: longest wait for readers to acknowledge
+    // Expected one-way latency of the link between numsub and the controller
+    // when they run at different sites (a hosts file's link_latency); the
+    // deadline of Target and Restoring allows a round trip of it.
+    double link_latency_s = 0.0;
   } qos;
 
   struct Realtime {
@@ -122,7 +126,10 @@ struct TestDefinition {
   } realtime;
 
   std::string canonical_yaml;  // the definition after --set, as YAML
-  std::uint64_t hash = 0;      // FNV-1a of canonical_yaml: all services must agree
+  // FNV-1a of the values after --set, with each referenced file (record,
+  // pins, calibration) by the hash of its bytes, not its path: all services
+  // must agree, on any host and under any folder.
+  std::uint64_t hash = 0;
 };
 
 // Loads and validates a test definition. `overrides` are "key.path=value"

@@ -99,6 +99,30 @@ TEST(Config, SetOverridesAndChangesTheHash) {
   EXPECT_EQ(c.ground_motion.file.filename(), "I-ELC180.AT2");
 }
 
+// Hosts hold the test's files under different folders: the hash follows
+// their content, not their paths.
+TEST(Config, HashCoversFileContentNotPaths) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("marths_hash_" + std::to_string(getpid()));
+  const std::filesystem::path a = dir / "a", b = dir / "elsewhere/b";
+  for (const auto& d : {a, b}) {
+    std::filesystem::create_directories(d);
+    std::filesystem::copy_file(std::filesystem::path(MARTHS_DATA_DIR) / "ground_motions/I-ELC180.AT2", d / "gm.AT2");
+    std::filesystem::copy_file(std::filesystem::path(MARTHS_DATA_DIR) / "lbcb/small_lbcb_pin_positions_in.txt",
+                               d / "pins.txt");
+    std::ofstream(d / "t.yaml") << "test: {name: t1}\nground_motion: {file: gm.AT2, scale: 0.03}\n"
+                                   "plant: {lbcb: {pins: pins.txt}}\n";
+  }
+  const TestDefinition ta = load_test(a / "t.yaml"), tb = load_test(b / "t.yaml");
+  EXPECT_NE(ta.ground_motion.file, tb.ground_motion.file);
+  EXPECT_EQ(ta.hash, tb.hash);
+  // The same name with other bytes is another test.
+  std::ofstream(b / "gm.AT2", std::ios::app) << "\n";
+  EXPECT_NE(load_test(b / "t.yaml").hash, ta.hash);
+  std::ofstream(a / "pins.txt", std::ios::app) << "\n";
+  EXPECT_NE(load_test(a / "t.yaml").hash, ta.hash);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Config, UnknownKeysAreErrors) {
   std::string e = error_of(kExample, {"structure.stifness=1"});
   EXPECT_NE(e.find("structure.stifness"), std::string::npos) << e;
