@@ -80,6 +80,14 @@ dds::Qos Node::loop_qos(double rate_hz, int depth) const {
   qos::LoopTopic p;
   p.period_s = 1.0 / rate_hz;
   p.deadline_factor = test_.qos.deadline_factor;
+  // Target and Restoring, the topics at the step rate, are the ones that
+  // cross sites: numsub may run far away, the controller and plant are
+  // colocated. A sample of theirs can be a round trip late (lockstep waits
+  // for one every step; in realtime a late Target holds the interval), so
+  // their deadline allows for the link's expected round trip.
+  if (p.deadline_factor > 0.0 && rate_hz == test_.step_rate_hz()) {
+    p.deadline_factor += 2.0 * test_.qos.link_latency_s * rate_hz;
+  }
   p.depth = depth > 0 ? depth : std::max(16, static_cast<int>(std::ceil(rate_hz)));
   p.lease_s = test_.qos.lease_s;
   p.partition = test_.name;
@@ -226,12 +234,32 @@ bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
       if (r->matched() == 0) return r->topic_name() + " (reader: no writer yet)";
     return {};
   };
+  // Every peer publishes the hash of the definition it loaded (durable, so a
+  // late joiner sees it too): one that differs stops the start here, on this
+  // side as well as in the launcher, naming the peer and its host.
+  dds::Reader<marths_ServiceStatus> peers(participant_, status_topic_, qos::status(test_.name, 2.0 * test_.qos.lease_s));
+  auto mismatch = [&]() -> bool {
+    marths_ServiceStatus st;
+    while (peers.take(st)) {
+      if (st.test_hash == test_.hash || service_ == st.service) continue;
+      const std::string m = fmt::format("{} on {} (pid {}) loaded test definition {:016x}; this {} loaded {:016x} from {}",
+                                        st.service, st.host, st.pid, st.test_hash, service_, test_.hash,
+                                        test_.file.string());
+      set_state(marths_SERVICE_FAILED);
+      set_detail("config_mismatch: " + m);
+      event(marths_SEVERITY_ERROR, "config_mismatch", m);
+      return true;
+    }
+    return false;
+  };
   std::string missing;
   while (!(missing = unmatched()).empty()) {
+    if (mismatch()) return false;
     if (monotonic_ns() > deadline) {
+      const std::string m = fmt::format("no peer within {:g} s for {}", test_.qos.start_timeout_s, missing);
       set_state(marths_SERVICE_FAILED);
-      event(marths_SEVERITY_ERROR, "discovery",
-            fmt::format("no peer within {:g} s for {}", test_.qos.start_timeout_s, missing));
+      set_detail("discovery: " + m);
+      event(marths_SEVERITY_ERROR, "discovery", m);
       return false;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -239,6 +267,7 @@ bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
   set_state(marths_SERVICE_READY);
   publish_status();
   for (;;) {
+    if (mismatch()) return false;
     marths_TestControl c;
     while (control_reader_.take(c)) {
       if (c.test_hash != test_.hash) {

@@ -44,7 +44,8 @@ target_link_libraries(marths-plant PRIVATE marths_common marths_plant_model mart
 marths_warnings(marths-plant)
 
 add_executable(marths launcher/main.cpp launcher/run.cpp launcher/process.cpp launcher/summary.cpp launcher/ctl.cpp
-  launcher/monitor.cpp launcher/report.cpp launcher/kinematics_cmd.cpp launcher/calibrate_cmd.cpp)
+  launcher/monitor.cpp launcher/report.cpp launcher/kinematics_cmd.cpp launcher/calibrate_cmd.cpp
+  launcher/hosts.cpp launcher/deploy_cmd.cpp)
 target_link_libraries(marths PRIVATE marths_common marths_calibrate marths_plant_config)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # `marths report` also looks beside the binary; this is the source tree's copy.

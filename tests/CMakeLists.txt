@@ -93,3 +93,26 @@ endif()
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
+
+# Multi-host system tests (issue 7): three hosts as network namespaces, one
+# test with a plain link and one with a delayed, lossy site link. They need
+# root, `ip netns` and iptables; without them they are skipped (exit 77) with
+# the reason. Domain ids 80 and 81; namespaces prefixed mh-<test>.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(NETFILTER_QUEUE QUIET IMPORTED_TARGET libnetfilter_queue)
+endif()
+if(NETFILTER_QUEUE_FOUND)
+  add_executable(netdelay system/netdelay.cpp)
+  target_link_libraries(netdelay PRIVATE PkgConfig::NETFILTER_QUEUE)
+  set_target_properties(netdelay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  set(MARTHS_NETDELAY ${PROJECT_BINARY_DIR}/bin/netdelay)
+else()
+  message(STATUS "libnetfilter_queue not found: the delayed-link system test will be skipped")
+  set(MARTHS_NETDELAY "")
+endif()
+foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link)
+  add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_hosts.py ${name})
+  set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_NETDELAY=${MARTHS_NETDELAY}")
+endforeach()

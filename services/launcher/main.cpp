@@ -1,5 +1,6 @@
 // marths: the operator's command. Subcommands:
-//   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...]
+//   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...] [--hosts HOSTS.yaml]
+//   marths deploy up|down|status HOSTS.yaml [--test TEST.yaml]
 //   marths ctl start|abort --test TEST.yaml
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S]
 //   marths report DIR
@@ -13,6 +14,7 @@
 #include "common/config.hpp"
 #include "services/launcher/calibrate_cmd.hpp"
 #include "services/launcher/ctl.hpp"
+#include "services/launcher/deploy_cmd.hpp"
 #include "services/launcher/kinematics_cmd.hpp"
 #include "services/launcher/monitor.hpp"
 #include "services/launcher/report.hpp"
@@ -32,6 +34,19 @@ int main(int argc, char** argv) {
                       "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
   run_cmd->add_flag("!--no-progress", run.progress, "do not print progress lines");
   run_cmd->add_flag("!--no-recorder", run.recorder, "do not start marths-recorder (no record.mat)");
+  run_cmd->add_option("--hosts", run.hosts, "hosts file (YAML): each service on its host, with its DDS profile")
+      ->check(CLI::ExistingFile);
+
+  marths::launcher::DeployOptions dep;
+  CLI::App* dep_cmd = app.add_subcommand("deploy", "start, stop or query the services of a hosts file on their hosts");
+  dep_cmd->add_option("action", dep.action, "up | down | status | start | abort")
+      ->required()
+      ->check(CLI::IsMember({"up", "down", "status", "start", "abort"}));
+  dep_cmd->add_option("hosts", dep.hosts, "hosts file (YAML)")->required()->check(CLI::ExistingFile);
+  dep_cmd->add_option("--test", dep.test, "up, status: the test definition (YAML) the services load");
+  dep_cmd->add_option("--mode", dep.mode, "up: realtime | lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
+  dep_cmd->add_option("--set", dep.sets, "up, status: override a test field (the same on every host)");
+  dep_cmd->add_option("--wait", dep.wait_s, "status: seconds to listen for ServiceStatus");
 
   marths::launcher::CtlOptions ctl;
   CLI::App* ctl_cmd = app.add_subcommand("ctl", "send TestControl to services started by hand");
@@ -84,6 +99,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
+    if (*dep_cmd) return marths::launcher::deploy(dep);
     if (*ctl_cmd) return marths::launcher::ctl(ctl);
     if (*mon_cmd) return marths::launcher::monitor(mon);
     if (*rep_cmd) return marths::launcher::report(rep);

@@ -1,5 +1,7 @@
 #include "services/launcher/process.hpp"
 
+#include "services/launcher/hosts.hpp"
+
 #include <fcntl.h>
 #include <spawn.h>
 
@@ -17,13 +19,22 @@ std::filesystem::path self_dir() { return std::filesystem::read_symlink("/proc/s
 
 Child spawn(const std::string& service, const std::vector<std::string>& args, const std::filesystem::path& log,
             const SpawnOptions& options) {
-  const std::filesystem::path exe = self_dir() / ("marths-" + service);
-  if (!std::filesystem::exists(exe)) {
+  const std::string program = options.program.empty() ? "marths-" + service : options.program;
+  const std::filesystem::path exe = (options.bin_dir.empty() ? self_dir() : options.bin_dir) / program;
+  // Only here can it be checked; on another host the prefix reports it.
+  if (options.bin_dir.empty() && !std::filesystem::exists(exe)) {
     throw std::runtime_error(fmt::format("cannot find {} (expected beside marths)", exe.string()));
   }
   std::vector<std::string> argv_s = options.prefix;
-  argv_s.push_back(exe.string());
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  if (options.remote_shell) {
+    argv_s.push_back("env");
+    for (const auto& [k, v] : options.env) argv_s.push_back(shell_quote(k + "=" + v));
+    argv_s.push_back(shell_quote(exe.string()));
+    for (const std::string& a : args) argv_s.push_back(shell_quote(a));
+  } else {
+    argv_s.push_back(exe.string());
+    argv_s.insert(argv_s.end(), args.begin(), args.end());
+  }
   std::vector<char*> argv;
   for (auto& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);

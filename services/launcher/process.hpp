@@ -22,6 +22,11 @@ struct Child {
 struct SpawnOptions {
   std::vector<std::string> prefix;                         // run the service through this command
   std::vector<std::pair<std::string, std::string>> env;    // added to (or replacing in) this environment
+  // The prefix hands one command line to a shell on the other side (ssh): the
+  // environment then goes in as `env K=V`, every argument quoted.
+  bool remote_shell = false;
+  std::filesystem::path bin_dir;                           // the service's folder there; empty: self_dir()
+  std::string program;                                     // instead of marths-SERVICE (e.g. "marths")
 };
 
 // The directory of the running `marths` executable; the services live beside it.

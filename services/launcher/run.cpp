@@ -1,12 +1,14 @@
-// `marths run`: starts the services of a test as separate processes on this
-// host, supervises them over DDS (readiness, START, progress, events), and
-// writes the test's record and summary.
+// `marths run`: starts the services of a test as separate processes, on this
+// host or each on its host of a hosts file, supervises them over DDS
+// (readiness, START, progress, events), and writes the test's record and
+// summary.
 #include "services/launcher/run.hpp"
 
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -25,6 +27,7 @@
 #include "common/node.hpp"
 #include "common/qos.hpp"
 #include "common/topics.hpp"
+#include "services/launcher/hosts.hpp"
 #include "services/launcher/process.hpp"
 #include "services/launcher/summary.hpp"
 
@@ -37,7 +40,20 @@ void on_signal(int) { g_interrupted = 1; }
 }  // namespace
 
 int run(const RunOptions& o) {
-  const TestDefinition t = load_test(o.test, o.sets);
+  std::optional<Deployment> dep;
+  std::vector<std::string> sets = o.sets;
+  if (!o.hosts.empty()) {
+    dep = load_deployment(o.hosts);
+    std::vector<std::string> needed{"plant", "controller", o.source};
+    if (o.recorder) needed.push_back("recorder");
+    for (const std::string& s : needed) (void)dep->host_of(s);
+    // The cross-site topics' deadline follows the link; the value goes into
+    // the definition (and its hash) so that writers and readers agree on it.
+    // A --set of the operator's comes later and wins.
+    if (dep->host_of(o.source).name != dep->host_of("controller").name && dep->link_latency_s > 0.0)
+      sets.insert(sets.begin(), fmt::format("qos.link_latency={:.9g}", dep->link_latency_s));
+  }
+  const TestDefinition t = load_test(o.test, sets);
   const Mode mode = parse_mode(o.mode);
   // Check the record here, before any service starts, so a bad file is
   // reported once and clearly.
@@ -60,7 +76,8 @@ int run(const RunOptions& o) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
 
-  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
+  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id),
+                     dep ? dds_config_xml(*dep, dep->supervisor_host()) : resolve_dds_config(o.dds_config));
   dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
   dds::Topic<marths_Target> target_topic(pp, topic::kTarget);
   dds::Topic<marths_Restoring> restoring_topic(pp, topic::kRestoring);
@@ -73,8 +90,31 @@ int run(const RunOptions& o) {
   dds::Reader<marths_Event> event_reader(pp, event_topic, qos::event(t.name));
   dds::Writer<marths_TestControl> control_writer(pp, control_topic, qos::state(t.name));
 
-  const std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode,
-                                      "--dds-config", o.dds_config};
+  // Where each service runs: here, or on its host through the host's prefix
+  // with the host's DDS profile (inline in CYCLONEDDS_URI, which also goes
+  // through ssh). The files the definition names must be at the same paths
+  // there (a shared folder or the same checkout); the hash check refuses to
+  // start when their content differs.
+  auto placement = [&](const std::string& service, std::vector<std::string> args) {
+    SpawnOptions so;
+    if (!dep) {
+      args.insert(args.end(), {"--dds-config", o.dds_config});
+      return std::pair{args, so};
+    }
+    const Host& h = dep->host_of(service);
+    so.prefix = h.exec;
+    so.remote_shell = h.remote_shell;
+    so.bin_dir = h.bin_dir;
+    so.env.emplace_back("CYCLONEDDS_URI", dds_config_xml(*dep, h));
+    args.insert(args.end(), {"--dds-config", "env"});
+    if (!dep->security_dir.empty()) args.insert(args.end(), {"--security", dep->security_dir.string()});
+    return std::pair{args, so};
+  };
+  auto where = [&](const std::string& service) {
+    return dep ? fmt::format("{} on host {}", service, dep->host_of(service).name) : service;
+  };
+  const std::filesystem::path out_abs = std::filesystem::absolute(o.out);
+  const std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode};
   // The recorder first, and apart from the others: it must be matched before
   // START, and it outlives them so as to take their last samples.
   std::optional<Child> recorder;
@@ -82,13 +122,34 @@ int run(const RunOptions& o) {
     // The run's mode: in realtime the recorder's DDS receive thread then runs
     // SCHED_FIFO with a large socket buffer, like the services'; a starved
     // receive thread loses samples once the keep-last writers move on.
-    std::vector<std::string> rargs{"--test", resolved.string(), "--mode", o.mode, "--dds-config", o.dds_config,
-                                   "--out", std::filesystem::absolute(o.out).string()};
-    recorder = spawn("recorder", rargs, std::filesystem::absolute(o.out) / "recorder.log");
+    std::vector<std::string> rargs{"--test", resolved.string(), "--mode", o.mode, "--out", out_abs.string()};
+    auto [a, so] = placement("recorder", rargs);
+    recorder = spawn("recorder", a, out_abs / "recorder.log", so);
+  }
+  // A monitor placed on a host watches the run from there (its JSON lines
+  // in monitor.log); it is stopped when the run ends.
+  std::optional<Child> monitor;
+  if (dep) {
+    for (const Host& h : dep->hosts) {
+      if (std::find(h.services.begin(), h.services.end(), "monitor") == h.services.end()) continue;
+      auto [a, so] = placement("monitor", {"monitor", "--test", resolved.string(), "--json"});
+      so.program = "marths";
+      monitor = spawn("monitor", a, out_abs / "monitor.log", so);
+    }
   }
   std::vector<Child> children;
   for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
-    children.push_back(spawn(s, args, std::filesystem::absolute(o.out) / fmt::format("{}.log", s)));
+    auto [a, so] = placement(s, args);
+    children.push_back(spawn(s, a, out_abs / fmt::format("{}.log", s), so));
+  }
+  if (dep) {
+    for (const std::string& s : {std::string("plant"), std::string("controller"), o.source, std::string("recorder")}) {
+      if (s == "recorder" && !o.recorder) continue;
+      const Host& h = dep->host_of(s);
+      fmt::print("  {:<10} on {} ({}{}{})\n", s, h.name, h.address.empty() ? "" : h.address + ", ",
+                 h.exec.empty() ? std::string("local") : fmt::format("{}", fmt::join(h.exec, " ")),
+                 ", dds " + h.dds);
+    }
   }
   fmt::print("marths run: {} ({} mode), sim {:g} Hz, control {:g} Hz, output in {}\n", t.name,
              to_string(mode), t.sim_rate_hz, t.control_rate_hz, o.out.string());
@@ -152,15 +213,19 @@ int run(const RunOptions& o) {
       auto it = status.find(s);
       if (it == status.end()) continue;
       if (it->second.test_hash != resolved_def.hash) {
-        failure = fmt::format("{} on {} loaded test definition {:016x}, expected {:016x}", s,
-                              it->second.host, it->second.test_hash, resolved_def.hash);
+        failure = fmt::format("{} (host name {}, pid {}) loaded test definition {:016x}, expected {:016x}: not starting",
+                              where(s), it->second.host, it->second.pid, it->second.test_hash, resolved_def.hash);
+      }
+      if (it->second.state == marths_SERVICE_FAILED) {
+        failure = fmt::format("{} failed before the start: {}", where(s), it->second.detail);
       }
       if (it->second.state == marths_SERVICE_READY || it->second.state == marths_SERVICE_RUNNING) ++ready;
     }
     if (!failure.empty()) break;
     if (ready == static_cast<int>(expected.size())) break;
     for (const Child& c : children) {
-      if (!c.running) failure = fmt::format("{} exited with code {} before the test started", c.service, c.exit_code);
+      if (!c.running)
+        failure = fmt::format("{} exited with code {} before the test started", where(c.service), c.exit_code);
     }
     if (recorder && !recorder->running)
       failure = fmt::format("recorder exited with code {} before the test started", recorder->exit_code);
@@ -171,10 +236,12 @@ int run(const RunOptions& o) {
       std::string missing;
       for (const std::string& s : expected) {
         auto it = status.find(s);
-        if (it == status.end()) missing += fmt::format(" {} (no status)", s);
-        else if (it->second.state != marths_SERVICE_READY) missing += fmt::format(" {} ({})", s, state_name(it->second.state));
+        if (it == status.end()) missing += fmt::format(" {} (not discovered: no status)", where(s));
+        else if (it->second.state != marths_SERVICE_READY)
+          missing += fmt::format(" {} ({}: {})", where(s), state_name(it->second.state), it->second.detail);
       }
-      failure = fmt::format("services not ready within {:g} s:{}", t.qos.start_timeout_s + 2, missing);
+      failure = fmt::format("services not ready within {:g} s, the test does not start:{}", t.qos.start_timeout_s + 2,
+                            missing);
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -273,6 +340,18 @@ int run(const RunOptions& o) {
   for (int i = 0; i < 10; ++i) {
     drain();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (monitor && monitor->running) {
+    kill(monitor->pid, SIGTERM);
+    for (int i = 0; i < 150 && monitor->running; ++i) {
+      reap_one(*monitor);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (monitor->running) kill(monitor->pid, SIGKILL);
+    while (monitor->running) {
+      reap_one(*monitor);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   }
 
   SummaryInput in;

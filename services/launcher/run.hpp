@@ -15,6 +15,9 @@ struct RunOptions {
   bool progress = true;
   bool recorder = true;            // start marths-recorder (DIR/record.mat)
   std::string source = "numsub";   // the service that publishes Target and reads Restoring
+  // A hosts file (deploy/hosts/*.yaml): each service on its host, through the
+  // host's exec prefix and with its DDS profile. Empty: all here, loopback.
+  std::filesystem::path hosts;
 };
 
 // Returns the process exit code: 0 when every step completed.

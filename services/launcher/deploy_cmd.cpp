@@ -1,0 +1,161 @@
+#include "services/launcher/deploy_cmd.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "common/config.hpp"
+#include "common/dds.hpp"
+#include "common/node.hpp"
+#include "common/qos.hpp"
+#include "common/topics.hpp"
+#include "services/launcher/ctl.hpp"
+#include "services/launcher/hosts.hpp"
+#include "services/launcher/process.hpp"
+
+namespace marths::launcher {
+namespace {
+
+// Runs a shell script on a host through its prefix; returns its exit code.
+// Output goes to this terminal.
+int on_host(const Host& h, const std::string& script) {
+  std::vector<std::string> argv = h.exec;
+  argv.push_back("sh");
+  argv.push_back("-c");
+  // ssh hands its arguments to the remote shell as one line: quote the script.
+  argv.push_back(h.remote_shell ? shell_quote(script) : script);
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    execvp(cargv[0], cargv.data());
+    std::perror(cargv[0]);
+    _exit(127);
+  }
+  int st = 0;
+  while (waitpid(pid, &st, 0) < 0) {
+  }
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+std::filesystem::path run_dir(const Deployment& d, const Host& h) {
+  return h.run_dir.empty() ? std::filesystem::path("/tmp/marths-deploy") / d.name : h.run_dir;
+}
+
+std::filesystem::path bin_of(const Host& h, const std::string& service) {
+  return (h.bin_dir.empty() ? self_dir() : h.bin_dir) / ("marths-" + service);
+}
+
+// Services that `deploy` keeps running (the monitor is the operator's view).
+bool long_running(const std::string& s) { return s != "monitor"; }
+
+}  // namespace
+
+int deploy(const DeployOptions& o) {
+  const Deployment d = load_deployment(o.hosts);
+  if ((o.action == "up" || o.action == "start" || o.action == "abort") && o.test.empty())
+    throw ConfigError(fmt::format("marths deploy {}: --test TEST.yaml is required", o.action));
+  std::string test_abs;
+  if (!o.test.empty()) {
+    (void)load_test(o.test, o.sets);  // a bad definition fails here, once, not on every host
+    test_abs = std::filesystem::absolute(o.test).string();
+  }
+  if (o.action == "start" || o.action == "abort") {
+    const std::filesystem::path xml = std::filesystem::temp_directory_path() / fmt::format("marths-deploy-{}.xml", getpid());
+    std::ofstream(xml) << dds_config_xml(d, d.supervisor_host());
+    CtlOptions c;
+    c.command = o.action;
+    c.test = o.test;
+    c.sets = o.sets;
+    c.dds_config = xml.string();
+    const int rc = ctl(c);
+    std::filesystem::remove(xml);
+    return rc;
+  }
+  int failures = 0;
+  for (const Host& h : d.hosts) {
+    const std::string dir = run_dir(d, h).string();
+    for (const std::string& s : h.services) {
+      if (!long_running(s)) continue;
+      const std::string unit = fmt::format("marths@{}.service", s);
+      const std::string pidf = shell_quote(dir + "/" + s + ".pid");
+      std::string script;
+      if (o.action == "up") {
+        if (h.manager == "systemd") {
+          script = "systemctl start " + unit;
+        } else {
+          std::string cmd = fmt::format("env CYCLONEDDS_URI={} {} --test {} --mode {} --dds-config env",
+                                        shell_quote(dds_config_xml(d, h)), shell_quote(bin_of(h, s).string()),
+                                        shell_quote(test_abs), shell_quote(o.mode));
+          for (const std::string& x : o.sets) cmd += " --set " + shell_quote(x);
+          if (!d.security_dir.empty()) cmd += " --security " + shell_quote(d.security_dir.string());
+          if (s == "recorder") cmd += " --out " + shell_quote(dir);
+          // A service already running is left alone: one per host and name.
+          script = fmt::format(
+              "mkdir -p {dir} && if [ -f {pid} ] && kill -0 $(cat {pid}) 2>/dev/null; then echo already running; "
+              "else nohup {cmd} > {log} 2>&1 < /dev/null & echo $! > {pid}; fi",
+              fmt::arg("dir", shell_quote(dir)), fmt::arg("pid", pidf), fmt::arg("cmd", cmd),
+              fmt::arg("log", shell_quote(dir + "/" + s + ".log")));
+        }
+      } else if (o.action == "down") {
+        script = h.manager == "systemd"
+                     ? "systemctl stop " + unit
+                     : fmt::format("if [ -f {p} ]; then kill $(cat {p}) 2>/dev/null; rm -f {p}; fi; true", fmt::arg("p", pidf));
+      } else {
+        script = h.manager == "systemd" ? "systemctl is-active --quiet " + unit
+                                        : fmt::format("[ -f {p} ] && kill -0 $(cat {p}) 2>/dev/null", fmt::arg("p", pidf));
+      }
+      const int rc = on_host(h, script);
+      if (o.action == "status") {
+        fmt::print("{:<10} {:<10} {}\n", h.name, s, rc == 0 ? "running" : "not running");
+      } else {
+        fmt::print("{:<10} {:<10} {} {}\n", h.name, s, o.action, rc == 0 ? "ok" : fmt::format("FAILED (exit {})", rc));
+        if (rc != 0) ++failures;
+      }
+    }
+  }
+  if (o.action == "status" && !o.test.empty()) {
+    // What the services say on DDS: state, host, and whether they loaded this definition.
+    const TestDefinition t = load_test(o.test, o.sets);
+    dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), dds_config_xml(d, d.supervisor_host()));
+    dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+    dds::Topic<marths_ServiceStatus> topic(pp, topic::kServiceStatus);
+    dds::Reader<marths_ServiceStatus> reader(pp, topic, qos::status(t.name, 2.0 * t.qos.lease_s));
+    std::map<std::string, marths_ServiceStatus> seen;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.wait_s);
+    while (std::chrono::steady_clock::now() < until) {
+      marths_ServiceStatus st;
+      while (reader.take(st)) seen[st.service] = st;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    fmt::print("on DDS (domain {}, partition {}), within {:g} s:\n", t.domain_id, t.name, o.wait_s);
+    for (const Host& h : d.hosts) {
+      for (const std::string& s : h.services) {
+        if (!long_running(s)) continue;
+        auto it = seen.find(s);
+        if (it == seen.end()) {
+          fmt::print("  {:<10} (host {}) not discovered\n", s, h.name);
+          ++failures;
+          continue;
+        }
+        const bool same = it->second.test_hash == t.hash;
+        fmt::print("  {:<10} (host {}) {} pid {} on {}, definition {:016x}{}\n", s, h.name,
+                   state_name(it->second.state), it->second.pid, it->second.host, it->second.test_hash,
+                   same ? "" : fmt::format(" DIFFERS from {:016x}", t.hash));
+        if (!same) ++failures;
+      }
+    }
+  }
+  return failures == 0 ? 0 : 1;
+}
+
+}  // namespace marths::launcher

@@ -1,0 +1,257 @@
+#!/usr/bin/python3
+"""The paper example across three hosts (issue 7), each a network namespace
+joined by veth links to a bridge (tests/system/netns.sh): numsub on `site`,
+controller and plant on `lab`, the supervisor (`marths run --hosts`), the
+recorder and the monitor on `ops`, every host with the WAN DDS profile
+(unicast peers, no multicast).
+
+- test_three_hosts_like_loopback: lockstep, the first 10 s of the record;
+  the RMS error equals the same run on loopback (same seeds; lockstep is
+  deterministic: tolerance 1e-9 % on the summary's RMS, and every value of
+  timeseries.csv identical).
+- test_delayed_lossy_site_link: 20 ms +- 5 ms (FIFO) each way and 1 % loss on
+  the site's link; realtime in expanded time (sim 64 Hz, control 2048 Hz,
+  time_scale 4: a step lasts 62.5 ms of wall time, more than the 40 ms round
+  trip), the first 10 s of the record (about 40 s of wall time). It completes,
+  the deadline misses of the cross-site topics are reported, the RMS error is
+  within 1.5x of the same definition on loopback (lockstep), and the recorded
+  ActuatorCommand never jumps.
+
+Needs root, `ip netns` and iptables; otherwise exit 77 (ctest: skipped) with
+the reason. Namespaces, iptables rules (they live in the namespaces) and
+every process in them are removed afterwards, also on failure or SIGTERM.
+Usage: test_hosts.py TEST_NAME
+"""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+BIN = os.environ.get("MARTHS_BIN_DIR", "")
+SRC = os.environ.get("MARTHS_SOURCE_DIR", "")
+NETDELAY = os.environ.get("MARTHS_NETDELAY", "")
+MARTHS = os.path.join(BIN, "marths")
+EXAMPLE = os.path.join(SRC, "deploy", "examples", "paper-sdof.yaml")
+NETNS = os.path.join(SRC, "tests", "system", "netns.sh")
+SKIP = 77
+
+# The delayed-link run: expanded time so that a step (62.5 ms) outlasts the
+# round trip (40 ms +- 10 ms) and the loop keeps its rate.
+DELAYED_SETS = ["rates.simulation=64 Hz", "rates.control=2048 Hz", "rates.time_scale=4",
+                # Over a lossy WAN a lost Target is repaired by DDS a round
+                # trip later or more: hold up to 1 s before giving up.
+                "controller.target_late_hold=1 s"]
+
+
+def skip_reason():
+    if os.geteuid() != 0:
+        return "needs root (network namespaces, iptables)"
+    for tool in ("ip", "iptables"):
+        if shutil.which(tool) is None:
+            return f"'{tool}' is not installed"
+    probe = f"mh-probe-{os.getpid()}"
+    r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
+    if r.returncode != 0:
+        return f"cannot create a network namespace: {r.stderr.strip()}"
+    subprocess.run(["ip", "netns", "del", probe], capture_output=True)
+    return None
+
+
+class Hosts:
+    """Three namespace hosts (and a loopback-only one for the reference run),
+    removed on exit whatever happens."""
+
+    def __init__(self, tag):
+        self.prefix = f"mh{tag}"
+        self.dir = tempfile.mkdtemp(prefix=f"marths_{tag}_")
+        self.env = dict(os.environ, MARTHS_NETNS_PREFIX=self.prefix)
+        self.ref_ns = f"{self.prefix}-ref"
+
+    def __enter__(self):
+        self._sigterm = signal.signal(signal.SIGTERM, self._on_term)
+        subprocess.run([NETNS, "up", os.path.join(self.dir, "dds")], env=self.env, check=True)
+        subprocess.run(["ip", "netns", "add", self.ref_ns], check=True)
+        subprocess.run(["ip", "-n", self.ref_ns, "link", "set", "lo", "up"], check=True)
+        return self
+
+    def _on_term(self, *_):
+        raise SystemExit("terminated")
+
+    def __exit__(self, *exc):
+        subprocess.run([NETNS, "down"], env=self.env)
+        subprocess.run(f"ip netns pids {self.ref_ns} | xargs -r kill -9", shell=True)
+        subprocess.run(["ip", "netns", "del", self.ref_ns], capture_output=True)
+        left = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+        assert self.prefix + "-" not in left, f"namespaces left behind: {left}"
+        signal.signal(signal.SIGTERM, self._sigterm)
+        if not exc[0]:
+            shutil.rmtree(self.dir, ignore_errors=True)
+        return False
+
+    def hosts_file(self, link_latency="0 ms"):
+        path = os.path.join(self.dir, "hosts.yaml")
+        p = self.prefix
+        with open(path, "w") as f:
+            f.write(f"""deployment:
+  name: system-test
+  supervisor: ops
+  link_latency: {link_latency}
+hosts:
+  site: {{address: 10.211.0.1, exec: ip netns exec {p}-site, dds: wan, services: [numsub]}}
+  lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]}}
+  ops: {{address: 10.211.0.3, exec: ip netns exec {p}-ops, dds: wan, services: [recorder, monitor]}}
+""")
+        return path
+
+    def run(self, name, sets, mode="lockstep", hosts=None, timeout=200):
+        """`marths run` on loopback in the reference namespace, or on ops
+        with --hosts; returns (exit code, summary, output folder)."""
+        out = os.path.join(self.dir, name)
+        args = [MARTHS, "run", EXAMPLE, "--out", out, "--mode", mode, "--no-progress"]
+        for s in sets:
+            args += ["--set", s]
+        ns = self.ref_ns
+        if hosts:
+            args += ["--hosts", hosts]
+            ns = f"{self.prefix}-ops"
+        t0 = time.monotonic()
+        r = subprocess.run(["ip", "netns", "exec", ns] + args, capture_output=True, text=True, timeout=timeout)
+        wall = time.monotonic() - t0
+        print(f"--- {name}: exit {r.returncode} after {wall:.1f} s\n{r.stdout}{r.stderr}", flush=True)
+        s = None
+        if os.path.exists(os.path.join(out, "summary.json")):
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+        return r.returncode, s, out, wall
+
+
+def commands(out):
+    """The recorded actuator commands, in tick order (N x 6)."""
+    import h5py
+    import numpy as np
+    with h5py.File(os.path.join(out, "record.mat"), "r") as f:
+        tick = np.asarray(f["ActuatorCommand"]["tick"][()]).ravel()
+        cmd = np.asarray(f["ActuatorCommand"]["stroke_cmd"][()])
+    if cmd.shape[0] != tick.shape[0]:
+        cmd = cmd.T
+    order = np.argsort(tick)
+    return tick[order], cmd[order]
+
+
+def max_increment(out):
+    import numpy as np
+    tick, cmd = commands(out)
+    assert np.all(np.diff(tick.astype(np.int64)) == 1), "ActuatorCommand ticks are not contiguous in the record"
+    return float(np.max(np.abs(np.diff(cmd, axis=0)))), len(tick)
+
+
+def cross_site_misses(s):
+    dm = s.get("deadline_missed", {})
+    return {t: dm.get(t, {}) for t in ("Target", "Restoring")}
+
+
+def check(cond, message, failures):
+    print(("ok: " if cond else "FAIL: ") + message, flush=True)
+    if not cond:
+        failures.append(message)
+
+
+def test_three_hosts_like_loopback():
+    failures = []
+    sets = ["test.duration=10", "test.domain_id=80"]
+    with Hosts("a") as h:
+        rc_ref, ref, ref_out, _ = h.run("loopback", sets)
+        check(rc_ref == 0 and ref is not None, "the loopback run completes", failures)
+        if failures:
+            return 1
+        rc, s, out, wall = h.run("three_hosts", sets, hosts=h.hosts_file())
+        check(rc == 0 and s is not None, "the run across three namespace hosts completes", failures)
+        if s is None:
+            return 1
+        check(s["steps_completed"] == s["steps_planned"] == ref["steps_planned"],
+              f"every step: {s['steps_completed']} of {s['steps_planned']} (loopback {ref['steps_planned']})", failures)
+        d = abs(s["rms_error_pct"] - ref["rms_error_pct"])
+        check(d <= 1e-9, f"RMS {s['rms_error_pct']:.9f} % across hosts, {ref['rms_error_pct']:.9f} % on loopback "
+                         f"(difference {d:.2e}, tolerance 1e-9)", failures)
+        import numpy as np
+        a = np.genfromtxt(os.path.join(ref_out, "timeseries.csv"), delimiter=",", names=True)
+        b = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
+        worst = max(float(np.max(np.abs(a[c] - b[c]))) for c in a.dtype.names)
+        check(a.shape == b.shape and worst == 0.0,
+              f"timeseries.csv (target, x_meas, r_meas per step) identical to loopback's: largest difference {worst:g}",
+              failures)
+        hosts_seen = set()
+        with open(os.path.join(out, "monitor.log")) as f:
+            for line in f:
+                if line.startswith("{"):
+                    hosts_seen |= {sv for sv in json.loads(line).get("services", {})}
+        check({"numsub", "controller", "plant"} <= hosts_seen,
+              f"the monitor on ops saw the services of the other hosts: {sorted(hosts_seen)}", failures)
+        print(f"three hosts: {s['steps_completed']} steps in {wall:.1f} s, RMS {s['rms_error_pct']:.4f} %, "
+              f"cross-site deadline misses {cross_site_misses(s)}")
+    return 1 if failures else 0
+
+
+def test_delayed_lossy_site_link():
+    if not NETDELAY or not os.path.exists(NETDELAY):
+        print("skipped: netdelay was not built (libnetfilter-queue-dev missing)")
+        return SKIP
+    failures = []
+    sets = ["test.duration=10", "test.domain_id=81"] + DELAYED_SETS
+    with Hosts("b") as h:
+        rc_ref, ref, ref_out, _ = h.run("loopback", sets)
+        check(rc_ref == 0 and ref is not None, "the loopback run (lockstep) completes", failures)
+        if failures:
+            return 1
+        subprocess.run([NETNS, "delay", "20", "5", "1", NETDELAY], env=h.env, check=True)
+        rtt = subprocess.run(["ip", "netns", "exec", f"{h.prefix}-lab", "ping", "-c", "5", "-i", "0.2", "10.211.0.1"],
+                             capture_output=True, text=True).stdout.strip().splitlines()
+        print("ping lab -> site:", rtt[-1] if rtt else "(no ping)")
+        # 25 ms: the expected one-way latency, with its jitter.
+        rc, s, out, wall = h.run("delayed", sets, mode="realtime", hosts=h.hosts_file("25 ms"))
+        check(rc == 0 and s is not None, "the realtime run over the delayed, lossy link completes", failures)
+        if s is None:
+            return 1
+        check(s["steps_completed"] == s["steps_planned"], f"every step: {s['steps_completed']} of {s['steps_planned']}",
+              failures)
+        misses = cross_site_misses(s)
+        check(all("requested" in m and "offered" in m for m in misses.values()),
+              f"deadline misses on the cross-site topics are counted: {misses}", failures)
+        ratio = s["rms_error_pct"] / ref["rms_error_pct"]
+        check(ratio <= 1.5, f"RMS {s['rms_error_pct']:.4f} % over the delayed link, {ref['rms_error_pct']:.4f} % on "
+                            f"loopback: {ratio:.3f}x (bound 1.5x)", failures)
+        inc_ref, n_ref = max_increment(ref_out)
+        inc, n = max_increment(out)
+        # A jump would be a step's worth of motion in one tick; the loopback
+        # run's largest increment is that of smooth interpolation.
+        check(inc <= 2.0 * inc_ref, f"largest command increment {inc * 1e6:.3f} um per tick over {n} ticks, "
+                                    f"loopback {inc_ref * 1e6:.3f} um over {n_ref} (bound 2x)", failures)
+        late = [e for e in s.get("events", []) if e.get("code") == "late_samples"]
+        print(f"delayed link: {s['steps_completed']} steps in {wall:.1f} s, RMS {s['rms_error_pct']:.4f} % "
+              f"(loopback {ref['rms_error_pct']:.4f} %), J1 {s['j1_delay_ms']:.2f} ms (loopback "
+              f"{ref['j1_delay_ms']:.2f} ms), cross-site deadline misses {misses}, latency "
+              f"{json.dumps({k: v for k, v in s.get('latency', {}).items() if k.split('/')[-1] in ('Target', 'Restoring')})}, "
+              f"{late[0]['message'] if late else 'no late samples'}")
+    return 1 if failures else 0
+
+
+def main():
+    name = sys.argv[1] if len(sys.argv) > 1 else ""
+    tests = {"test_three_hosts_like_loopback": test_three_hosts_like_loopback,
+             "test_delayed_lossy_site_link": test_delayed_lossy_site_link}
+    if name not in tests:
+        print(f"usage: {sys.argv[0]} {'|'.join(tests)}", file=sys.stderr)
+        return 2
+    reason = skip_reason()
+    if reason:
+        print(f"skipped: {reason}")
+        return SKIP
+    return tests[name]()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
