@@ -94,10 +94,15 @@ endif()
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
 
+# Hosts files (marths run --hosts, marths deploy), parsing and DDS profiles.
+marths_test(test_hosts_file unit unit/test_hosts_file.cpp ${PROJECT_SOURCE_DIR}/services/launcher/hosts.cpp)
+target_include_directories(test_hosts_file PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(test_hosts_file PRIVATE marths_common)
+
 # Multi-host system tests (issue 7): three hosts as network namespaces, one
 # test with a plain link and one with a delayed, lossy site link. They need
 # root, `ip netns` and iptables; without them they are skipped (exit 77) with
-# the reason. Domain ids 80 and 81; namespaces prefixed mh-<test>.
+# the reason. Domain ids 80, 81, 82; namespaces prefixed mh<a|b|c>-.
 find_package(PkgConfig QUIET)
 if(PkgConfig_FOUND)
   pkg_check_modules(NETFILTER_QUEUE QUIET IMPORTED_TARGET libnetfilter_queue)
@@ -111,7 +116,7 @@ else()
   message(STATUS "libnetfilter_queue not found: the delayed-link system test will be skipped")
   set(MARTHS_NETDELAY "")
 endif()
-foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link)
+foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_other_record_on_one_host_does_not_start)
   add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_hosts.py ${name})
   set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_NETDELAY=${MARTHS_NETDELAY}")

@@ -61,6 +61,12 @@ class Map {
     }
     return out;
   }
+  // Unknown keys first: a misspelt key is reported as such, not as the
+  // missing one it was meant to be.
+  void only(std::initializer_list<const char*> keys) {
+    for (const char* k : keys) known_.insert(k);
+    finish();
+  }
   void finish() const {
     for (const auto& kv : n_) {
       const std::string k = kv.first.as<std::string>();
@@ -121,8 +127,10 @@ Deployment load_deployment(const std::filesystem::path& file) {
     return x.is_absolute() ? x : (base / x).lexically_normal();
   };
   Map top(root, "", fname);
+  top.only({"deployment", "hosts"});
   {
     Map m(top.get("deployment"), "deployment", fname);
+    m.only({"name", "supervisor", "link_latency", "security_dir"});
     d.name = m.text("name", "", true);
     d.supervisor = m.text("supervisor", "");
     if (const YAML::Node l = m.get("link_latency")) {
@@ -150,6 +158,7 @@ Deployment load_deployment(const std::filesystem::path& file) {
                               std::string::npos)
       top.fail(path, fmt::format("'{}' must be letters, digits, '-' or '_'", h.name), kv.first);
     Map m(kv.second, path, fname);
+    m.only({"address", "exec", "dds", "remote_shell", "bin_dir", "run_dir", "manager", "services"});
     h.address = m.text("address", "");
     h.exec = m.words("exec");
     const std::string dds = m.text("dds", "wan");

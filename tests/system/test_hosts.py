@@ -41,7 +41,9 @@ SKIP = 77
 
 # The delayed-link run: expanded time so that a step (62.5 ms) outlasts the
 # round trip (40 ms +- 10 ms) and the loop keeps its rate.
-DELAYED_SETS = ["rates.simulation=64 Hz", "rates.control=2048 Hz", "rates.time_scale=4",
+SIM_HZ, CONTROL_HZ, TIME_SCALE = 64, 2048, 4
+TICKS_PER_STEP = CONTROL_HZ // SIM_HZ * TIME_SCALE
+DELAYED_SETS = [f"rates.simulation={SIM_HZ} Hz", f"rates.control={CONTROL_HZ} Hz", f"rates.time_scale={TIME_SCALE}",
                 # Over a lossy WAN a lost Target is repaired by DDS a round
                 # trip later or more: hold up to 1 s before giving up.
                 "controller.target_late_hold=1 s"]
@@ -70,6 +72,7 @@ class Hosts:
         self.dir = tempfile.mkdtemp(prefix=f"marths_{tag}_")
         self.env = dict(os.environ, MARTHS_NETNS_PREFIX=self.prefix)
         self.ref_ns = f"{self.prefix}-ref"
+        self.ok = False  # the output is kept for a look unless the test passed
 
     def __enter__(self):
         self._sigterm = signal.signal(signal.SIGTERM, self._on_term)
@@ -88,30 +91,35 @@ class Hosts:
         left = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
         assert self.prefix + "-" not in left, f"namespaces left behind: {left}"
         signal.signal(signal.SIGTERM, self._sigterm)
-        if not exc[0]:
+        if self.ok and not exc[0]:
             shutil.rmtree(self.dir, ignore_errors=True)
+        else:
+            print(f"output kept in {self.dir}")
         return False
 
-    def hosts_file(self, link_latency="0 ms"):
+    def hosts_file(self, link_latency="0 ms", site_exec=None):
         path = os.path.join(self.dir, "hosts.yaml")
         p = self.prefix
+        site_exec = json.dumps(site_exec or ["ip", "netns", "exec", f"{p}-site"])
         with open(path, "w") as f:
             f.write(f"""deployment:
   name: system-test
   supervisor: ops
   link_latency: {link_latency}
 hosts:
-  site: {{address: 10.211.0.1, exec: ip netns exec {p}-site, dds: wan, services: [numsub]}}
+  site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]}}
   lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]}}
   ops: {{address: 10.211.0.3, exec: ip netns exec {p}-ops, dds: wan, services: [recorder, monitor]}}
 """)
         return path
 
-    def run(self, name, sets, mode="lockstep", hosts=None, timeout=200):
+    def run(self, name, sets, mode="lockstep", hosts=None, timeout=200, recorder=True):
         """`marths run` on loopback in the reference namespace, or on ops
         with --hosts; returns (exit code, summary, output folder)."""
         out = os.path.join(self.dir, name)
         args = [MARTHS, "run", EXAMPLE, "--out", out, "--mode", mode, "--no-progress"]
+        if not recorder:
+            args.append("--no-recorder")
         for s in sets:
             args += ["--set", s]
         ns = self.ref_ns
@@ -147,6 +155,14 @@ def max_increment(out):
     tick, cmd = commands(out)
     assert np.all(np.diff(tick.astype(np.int64)) == 1), "ActuatorCommand ticks are not contiguous in the record"
     return float(np.max(np.abs(np.diff(cmd, axis=0)))), len(tick)
+
+
+def smooth_increment(ref_out):
+    """The largest change of x_target from one step to the next, spread over
+    the step's control ticks: what linear interpolation commands per tick."""
+    import numpy as np
+    d = np.genfromtxt(os.path.join(ref_out, "timeseries.csv"), delimiter=",", names=True)
+    return float(np.max(np.abs(np.diff(d["x_target_0"])))) / TICKS_PER_STEP
 
 
 def cross_site_misses(s):
@@ -193,6 +209,7 @@ def test_three_hosts_like_loopback():
               f"the monitor on ops saw the services of the other hosts: {sorted(hosts_seen)}", failures)
         print(f"three hosts: {s['steps_completed']} steps in {wall:.1f} s, RMS {s['rms_error_pct']:.4f} %, "
               f"cross-site deadline misses {cross_site_misses(s)}")
+        h.ok = not failures
     return 1 if failures else 0
 
 
@@ -203,14 +220,14 @@ def test_delayed_lossy_site_link():
     failures = []
     sets = ["test.duration=10", "test.domain_id=81"] + DELAYED_SETS
     with Hosts("b") as h:
-        rc_ref, ref, ref_out, _ = h.run("loopback", sets)
+        # Without the recorder: lockstep produces commands faster than the
+        # nominal 2048 Hz, past the writers' one-second history on a loaded
+        # machine; only the summary and the timeseries are needed here.
+        rc_ref, ref, ref_out, _ = h.run("loopback", sets, recorder=False)
         check(rc_ref == 0 and ref is not None, "the loopback run (lockstep) completes", failures)
         if failures:
             return 1
         subprocess.run([NETNS, "delay", "20", "5", "1", NETDELAY], env=h.env, check=True)
-        rtt = subprocess.run(["ip", "netns", "exec", f"{h.prefix}-lab", "ping", "-c", "5", "-i", "0.2", "10.211.0.1"],
-                             capture_output=True, text=True).stdout.strip().splitlines()
-        print("ping lab -> site:", rtt[-1] if rtt else "(no ping)")
         # 25 ms: the expected one-way latency, with its jitter.
         rc, s, out, wall = h.run("delayed", sets, mode="realtime", hosts=h.hosts_file("25 ms"))
         check(rc == 0 and s is not None, "the realtime run over the delayed, lossy link completes", failures)
@@ -224,25 +241,57 @@ def test_delayed_lossy_site_link():
         ratio = s["rms_error_pct"] / ref["rms_error_pct"]
         check(ratio <= 1.5, f"RMS {s['rms_error_pct']:.4f} % over the delayed link, {ref['rms_error_pct']:.4f} % on "
                             f"loopback: {ratio:.3f}x (bound 1.5x)", failures)
-        inc_ref, n_ref = max_increment(ref_out)
         inc, n = max_increment(out)
-        # A jump would be a step's worth of motion in one tick; the loopback
-        # run's largest increment is that of smooth interpolation.
-        check(inc <= 2.0 * inc_ref, f"largest command increment {inc * 1e6:.3f} um per tick over {n} ticks, "
-                                    f"loopback {inc_ref * 1e6:.3f} um over {n_ref} (bound 2x)", failures)
+        smooth = smooth_increment(ref_out)
+        # Only x is excited: the strokes move at most as much as x does (unit
+        # actuator directions), so smooth interpolation of the loopback run's
+        # targets bounds a tick's stroke change by `smooth`. A jump (a late
+        # target taken at once) would be a step's worth of motion in one tick.
+        check(inc <= 2.0 * smooth, f"largest command increment {inc * 1e6:.3f} um per tick over {n} recorded "
+                                   f"ticks; smooth interpolation of the loopback targets {smooth * 1e6:.3f} um "
+                                   f"(bound 2x)", failures)
         late = [e for e in s.get("events", []) if e.get("code") == "late_samples"]
         print(f"delayed link: {s['steps_completed']} steps in {wall:.1f} s, RMS {s['rms_error_pct']:.4f} % "
               f"(loopback {ref['rms_error_pct']:.4f} %), J1 {s['j1_delay_ms']:.2f} ms (loopback "
               f"{ref['j1_delay_ms']:.2f} ms), cross-site deadline misses {misses}, latency "
               f"{json.dumps({k: v for k, v in s.get('latency', {}).items() if k.split('/')[-1] in ('Target', 'Restoring')})}, "
               f"{late[0]['message'] if late else 'no late samples'}")
+        h.ok = not failures
+    return 1 if failures else 0
+
+
+def test_other_record_on_one_host_does_not_start():
+    """The site host holds another ground-motion file at the same path (a
+    private bind mount for numsub only): the hashes differ, nothing moves, and
+    the failure names numsub and its host."""
+    failures = []
+    with Hosts("c") as h:
+        other = os.path.join(h.dir, "other.AT2")
+        gm = os.path.join(SRC, "data", "ground_motions", "RSN6_IMPVALL.I_I-ELC180-hor1.AT2")
+        with open(gm) as f, open(other, "w") as g:
+            g.write(f.read() + "\n")  # the same record but for one byte: another test
+        # A mount namespace of its own: only this numsub sees the other file.
+        site_exec = ["ip", "netns", "exec", f"{h.prefix}-site", "unshare", "-m", "sh", "-c",
+                     f'mount --bind {other} {gm} && exec "$0" "$@"']
+        rc, s, out, wall = h.run("mismatch", ["test.duration=2", "test.domain_id=82"], hosts=h.hosts_file(site_exec=site_exec),
+                                 timeout=90)
+        check(rc != 0 and s is not None, f"the run does not complete (exit {rc})", failures)
+        if s is None:
+            return 1
+        check(s["steps_completed"] == 0, f"nothing moved: {s['steps_completed']} steps", failures)
+        why = s.get("failure") or ""
+        check("numsub" in why and "site" in why, f"the failure names numsub and its host: {why}", failures)
+        written = {t: v.get("samples_written") for t, v in s.get("samples_lost", {}).items()}
+        check(not written.get("ActuatorCommand"), f"no actuator command was sent: {written}", failures)
+        h.ok = not failures
     return 1 if failures else 0
 
 
 def main():
     name = sys.argv[1] if len(sys.argv) > 1 else ""
     tests = {"test_three_hosts_like_loopback": test_three_hosts_like_loopback,
-             "test_delayed_lossy_site_link": test_delayed_lossy_site_link}
+             "test_delayed_lossy_site_link": test_delayed_lossy_site_link,
+             "test_other_record_on_one_host_does_not_start": test_other_record_on_one_host_does_not_start}
     if name not in tests:
         print(f"usage: {sys.argv[0]} {'|'.join(tests)}", file=sys.stderr)
         return 2
