@@ -102,7 +102,7 @@ target_link_libraries(test_hosts_file PRIVATE marths_common)
 # Multi-host system tests (issue 7): three hosts as network namespaces, one
 # test with a plain link and one with a delayed, lossy site link. They need
 # root, `ip netns` and iptables; without them they are skipped (exit 77) with
-# the reason. Domain ids 80, 81, 82; namespaces prefixed mh<a|b|c>-.
+# the reason. Domain ids 80-83; namespaces prefixed mh<a|b|c|d>-.
 find_package(PkgConfig QUIET)
 if(PkgConfig_FOUND)
   pkg_check_modules(NETFILTER_QUEUE QUIET IMPORTED_TARGET libnetfilter_queue)
@@ -116,7 +116,8 @@ else()
   message(STATUS "libnetfilter_queue not found: the delayed-link system test will be skipped")
   set(MARTHS_NETDELAY "")
 endif()
-foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_other_record_on_one_host_does_not_start)
+foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_other_record_on_one_host_does_not_start
+    test_deploy_up_start_status_down)
   add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_hosts.py ${name})
   set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_NETDELAY=${MARTHS_NETDELAY}")

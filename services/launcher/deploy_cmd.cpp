@@ -5,7 +5,6 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
 #include <map>
 #include <thread>
 
@@ -16,7 +15,7 @@
 #include "common/node.hpp"
 #include "common/qos.hpp"
 #include "common/topics.hpp"
-#include "services/launcher/ctl.hpp"
+#include "common/clock.hpp"
 #include "services/launcher/hosts.hpp"
 #include "services/launcher/process.hpp"
 
@@ -58,6 +57,66 @@ std::filesystem::path bin_of(const Host& h, const std::string& service) {
 // Services that `deploy` keeps running (the monitor is the operator's view).
 bool long_running(const std::string& s) { return s != "monitor"; }
 
+// START only once every service the hosts file places (the recorder too)
+// reports READY with this definition's hash; a service that differs or is not
+// discovered is named with its host and nothing starts. ABORT at once.
+int start_or_abort(const Deployment& d, const DeployOptions& o) {
+  const TestDefinition t = load_test(o.test, o.sets);
+  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), dds_config_xml(d, d.supervisor_host()));
+  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+  dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
+  dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
+  dds::Reader<marths_ServiceStatus> reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
+  dds::Writer<marths_TestControl> writer(pp, control_topic, qos::state(t.name));
+  marths_TestControl c{};
+  copy_bounded(c.test, t.name);
+  c.seq = 1;
+  c.test_hash = t.hash;
+  c.command = o.action == "start" ? marths_CMD_START : marths_CMD_ABORT;
+  if (o.action == "start") {
+    std::map<std::string, marths_ServiceStatus> seen;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.wait_s);
+    for (;;) {
+      marths_ServiceStatus st;
+      while (reader.take(st)) seen[st.service] = st;
+      std::string missing;
+      for (const Host& h : d.hosts) {
+        for (const std::string& s : h.services) {
+          if (!long_running(s)) continue;
+          auto it = seen.find(s);
+          if (it == seen.end()) {
+            missing += fmt::format(" {} on host {} (not discovered)", s, h.name);
+          } else if (it->second.test_hash != t.hash) {
+            fmt::print(stderr, "marths deploy: {} on host {} ({}, pid {}) loaded definition {:016x}, this one is "
+                               "{:016x}: not starting\n", s, h.name, it->second.host, it->second.pid,
+                       it->second.test_hash, t.hash);
+            return 1;
+          } else if (it->second.state != marths_SERVICE_READY) {
+            missing += fmt::format(" {} on host {} ({})", s, h.name, state_name(it->second.state));
+          }
+        }
+      }
+      if (missing.empty()) break;
+      if (std::chrono::steady_clock::now() > until) {
+        fmt::print(stderr, "marths deploy: not every service is ready within {:g} s, not starting:{}\n", o.wait_s,
+                   missing);
+        return 1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  c.send_time_ns = wall_ns();
+  if (!writer.write(c)) {
+    fmt::print(stderr, "marths deploy: writing TestControl failed\n");
+    return 1;
+  }
+  // Transient-local: stay until the readers have it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  (void)dds_wait_for_acks(writer.handle(), DDS_SECS(2));
+  fmt::print("marths deploy: {} sent to test {} ({:016x})\n", o.action, t.name, t.hash);
+  return 0;
+}
+
 }  // namespace
 
 int deploy(const DeployOptions& o) {
@@ -69,18 +128,7 @@ int deploy(const DeployOptions& o) {
     (void)load_test(o.test, o.sets);  // a bad definition fails here, once, not on every host
     test_abs = std::filesystem::absolute(o.test).string();
   }
-  if (o.action == "start" || o.action == "abort") {
-    const std::filesystem::path xml = std::filesystem::temp_directory_path() / fmt::format("marths-deploy-{}.xml", getpid());
-    std::ofstream(xml) << dds_config_xml(d, d.supervisor_host());
-    CtlOptions c;
-    c.command = o.action;
-    c.test = o.test;
-    c.sets = o.sets;
-    c.dds_config = xml.string();
-    const int rc = ctl(c);
-    std::filesystem::remove(xml);
-    return rc;
-  }
+  if (o.action == "start" || o.action == "abort") return start_or_abort(d, o);
   int failures = 0;
   for (const Host& h : d.hosts) {
     const std::string dir = run_dir(d, h).string();
@@ -123,7 +171,7 @@ int deploy(const DeployOptions& o) {
       }
     }
   }
-  if (o.action == "status" && !o.test.empty()) {
+  if (o.action == "status" && !o.test.empty() && o.wait_s > 0) {
     // What the services say on DDS: state, host, and whether they loaded this definition.
     const TestDefinition t = load_test(o.test, o.sets);
     dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), dds_config_xml(d, d.supervisor_host()));
@@ -132,7 +180,10 @@ int deploy(const DeployOptions& o) {
     dds::Reader<marths_ServiceStatus> reader(pp, topic, qos::status(t.name, 2.0 * t.qos.lease_s));
     std::map<std::string, marths_ServiceStatus> seen;
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.wait_s);
-    while (std::chrono::steady_clock::now() < until) {
+    std::size_t expected = 0;
+    for (const Host& h : d.hosts)
+      for (const std::string& s : h.services) expected += long_running(s) ? 1 : 0;
+    while (std::chrono::steady_clock::now() < until && seen.size() < expected) {
       marths_ServiceStatus st;
       while (reader.take(st)) seen[st.service] = st;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));

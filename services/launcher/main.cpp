@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
   dep_cmd->add_option("--test", dep.test, "up, status: the test definition (YAML) the services load");
   dep_cmd->add_option("--mode", dep.mode, "up: realtime | lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
   dep_cmd->add_option("--set", dep.sets, "up, status: override a test field (the same on every host)");
-  dep_cmd->add_option("--wait", dep.wait_s, "status: seconds to listen for ServiceStatus");
+  dep_cmd->add_option("--wait", dep.wait_s, "status: seconds to listen for ServiceStatus (0: only ask the hosts); start: to wait for READY");
 
   marths::launcher::CtlOptions ctl;
   CLI::App* ctl_cmd = app.add_subcommand("ctl", "send TestControl to services started by hand");

@@ -97,7 +97,7 @@ class Hosts:
             print(f"output kept in {self.dir}")
         return False
 
-    def hosts_file(self, link_latency="0 ms", site_exec=None):
+    def hosts_file(self, link_latency="0 ms", site_exec=None, extra=""):
         path = os.path.join(self.dir, "hosts.yaml")
         p = self.prefix
         site_exec = json.dumps(site_exec or ["ip", "netns", "exec", f"{p}-site"])
@@ -107,9 +107,9 @@ class Hosts:
   supervisor: ops
   link_latency: {link_latency}
 hosts:
-  site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]}}
-  lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]}}
-  ops: {{address: 10.211.0.3, exec: ip netns exec {p}-ops, dds: wan, services: [recorder, monitor]}}
+  site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]{extra}}}
+  lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]{extra}}}
+  ops: {{address: 10.211.0.3, exec: ip netns exec {p}-ops, dds: wan, services: [recorder, monitor]{extra}}}
 """)
         return path
 
@@ -163,6 +163,24 @@ def smooth_increment(ref_out):
     import numpy as np
     d = np.genfromtxt(os.path.join(ref_out, "timeseries.csv"), delimiter=",", names=True)
     return float(np.max(np.abs(np.diff(d["x_target_0"])))) / TICKS_PER_STEP
+
+
+def link_figures(out):
+    """Latencies over the site link from the record (one machine, one clock,
+    so one-way times are valid here): Target site -> ops, and the loop's round
+    trip Restoring(k) sent at lab -> Target(k+1) received at ops, in ms."""
+    import h5py
+    import numpy as np
+    with h5py.File(os.path.join(out, "record.mat"), "r") as f:
+        def col(g, k):
+            return np.asarray(f[g][k][()]).ravel().astype(np.int64)
+        t_step, t_send, t_recv = col("Target", "step"), col("Target", "send_time_ns"), col("Target", "recv_time_ns")
+        r_step, r_send = col("Restoring", "step"), col("Restoring", "send_time_ns")
+    q = lambda v: {"p50": round(float(np.percentile(v, 50)), 1), "p99": round(float(np.percentile(v, 99)), 1),
+                   "max": round(float(np.max(v)), 1)}
+    recv_of = dict(zip(t_step.tolist(), t_recv.tolist()))
+    rtt = [recv_of[k + 1] - sent for k, sent in zip(r_step.tolist(), r_send.tolist()) if k + 1 in recv_of]
+    return {"target_one_way_ms": q((t_recv - t_send) / 1e6), "round_trip_ms": q(np.array(rtt) / 1e6)}
 
 
 def cross_site_misses(s):
@@ -250,6 +268,7 @@ def test_delayed_lossy_site_link():
         check(inc <= 2.0 * smooth, f"largest command increment {inc * 1e6:.3f} um per tick over {n} recorded "
                                    f"ticks; smooth interpolation of the loopback targets {smooth * 1e6:.3f} um "
                                    f"(bound 2x)", failures)
+        print(f"site link from the record: {link_figures(out)}")
         late = [e for e in s.get("events", []) if e.get("code") == "late_samples"]
         print(f"delayed link: {s['steps_completed']} steps in {wall:.1f} s, RMS {s['rms_error_pct']:.4f} % "
               f"(loopback {ref['rms_error_pct']:.4f} %), J1 {s['j1_delay_ms']:.2f} ms (loopback "
@@ -287,11 +306,56 @@ def test_other_record_on_one_host_does_not_start():
     return 1 if failures else 0
 
 
+def test_deploy_up_start_status_down():
+    """`marths deploy` starts each host's services there (through its exec
+    prefix, as over ssh), reports them, starts the test once all are READY
+    with the same definition, and stops them."""
+    failures = []
+    with Hosts("d") as h:
+        run_dir = os.path.join(h.dir, "deploy")
+        hosts = h.hosts_file(extra=f", run_dir: {run_dir}")
+        sets = ["--set", "test.duration=2", "--set", "test.domain_id=83"]
+
+        def deploy(action, *extra, timeout=60):
+            r = subprocess.run(["ip", "netns", "exec", f"{h.prefix}-ops", MARTHS, "deploy", action, hosts,
+                                "--test", EXAMPLE] + sets + list(extra), capture_output=True, text=True, timeout=timeout)
+            print(f"--- deploy {action}: exit {r.returncode}\n{r.stdout}{r.stderr}", flush=True)
+            return r
+
+        r = deploy("up")
+        check(r.returncode == 0 and r.stdout.count(" up ok") == 4, "deploy up starts the four services", failures)
+        r = deploy("status", "--wait", "10")
+        check(r.returncode == 0 and r.stdout.count(" running") == 4, "deploy status: four running", failures)
+        check("not discovered" not in r.stdout and "DIFFERS" not in r.stdout,
+              "deploy status: all discovered on DDS with the same definition", failures)
+        r = deploy("start", "--wait", "20")
+        check(r.returncode == 0, "deploy start: every service READY, START sent", failures)
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            r = deploy("status", "--wait", "0")
+            if r.stdout.count("not running") == 4:
+                break
+            time.sleep(1)
+        check(r.stdout.count("not running") == 4, "the services end with their test", failures)
+        with open(os.path.join(run_dir, "recorder.log")) as f:
+            log = f.read()
+        check("Target 2049/2049" in log and "record_incomplete" not in log,
+              "the recorder on ops recorded every Target of the 2 s test", failures)
+        with open(os.path.join(run_dir, "controller.log")) as f:
+            log = f.read()
+        check("done after 2049 of 2049" in log, "the controller on lab finished the test", failures)
+        r = deploy("down")
+        check(r.returncode == 0, "deploy down", failures)
+        h.ok = not failures
+    return 1 if failures else 0
+
+
 def main():
     name = sys.argv[1] if len(sys.argv) > 1 else ""
     tests = {"test_three_hosts_like_loopback": test_three_hosts_like_loopback,
              "test_delayed_lossy_site_link": test_delayed_lossy_site_link,
-             "test_other_record_on_one_host_does_not_start": test_other_record_on_one_host_does_not_start}
+             "test_other_record_on_one_host_does_not_start": test_other_record_on_one_host_does_not_start,
+             "test_deploy_up_start_status_down": test_deploy_up_start_status_down}
     if name not in tests:
         print(f"usage: {sys.argv[0]} {'|'.join(tests)}", file=sys.stderr)
         return 2
