@@ -16,7 +16,7 @@ packages=(
   libgtest-dev libbenchmark-dev            # tests, benchmarks
   python3-numpy python3-scipy python3-h5py python3-matplotlib  # checks, report plots
   rt-tests                                 # cyclictest, for the benchmarks
-  iptables libnetfilter-queue-dev          # multi-host tests in network namespaces
+  iptables iproute2 libnetfilter-queue-dev # multi-host tests in network namespaces
 )
 
 missing=()
