@@ -203,33 +203,46 @@ int run(const RunOptions& o) {
   // Readiness: every service has matched its peers and loaded the same definition.
   const auto start_deadline = std::chrono::steady_clock::now() +
                               std::chrono::milliseconds(static_cast<int>(t.qos.start_timeout_s * 1000 + 2000));
+  // A service that failed or exited first is reported after a grace second,
+  // unless a differing definition shows up meanwhile: that is the cause to
+  // name (the others fail because of it, and may say so first).
+  std::string problem;
+  auto problem_since = std::chrono::steady_clock::now();
   for (;;) {
     drain();
     reap();
     int ready = 0;
     std::vector<std::string> expected{o.source, "controller", "plant"};
     if (recorder) expected.push_back("recorder");
+    std::string now_problem;
     for (const std::string& s : expected) {
       auto it = status.find(s);
       if (it == status.end()) continue;
-      if (it->second.test_hash != resolved_def.hash) {
+      if (it->second.test_hash != resolved_def.hash && failure.empty()) {
         failure = fmt::format("{} (host name {}, pid {}) loaded test definition {:016x}, expected {:016x}: not starting",
                               where(s), it->second.host, it->second.pid, it->second.test_hash, resolved_def.hash);
       }
-      if (it->second.state == marths_SERVICE_FAILED) {
-        failure = fmt::format("{} failed before the start: {}", where(s), it->second.detail);
+      if (it->second.state == marths_SERVICE_FAILED && now_problem.empty()) {
+        now_problem = fmt::format("{} failed before the start: {}", where(s), it->second.detail);
       }
       if (it->second.state == marths_SERVICE_READY || it->second.state == marths_SERVICE_RUNNING) ++ready;
     }
     if (!failure.empty()) break;
     if (ready == static_cast<int>(expected.size())) break;
     for (const Child& c : children) {
-      if (!c.running)
-        failure = fmt::format("{} exited with code {} before the test started", where(c.service), c.exit_code);
+      if (!c.running && now_problem.empty())
+        now_problem = fmt::format("{} exited with code {} before the test started", where(c.service), c.exit_code);
     }
-    if (recorder && !recorder->running)
-      failure = fmt::format("recorder exited with code {} before the test started", recorder->exit_code);
-    if (!failure.empty()) break;
+    if (recorder && !recorder->running && now_problem.empty())
+      now_problem = fmt::format("{} exited with code {} before the test started", where("recorder"), recorder->exit_code);
+    if (!now_problem.empty() && problem.empty()) {
+      problem = now_problem;
+      problem_since = std::chrono::steady_clock::now();
+    }
+    if (!problem.empty() && std::chrono::steady_clock::now() - problem_since > std::chrono::seconds(1)) {
+      failure = problem;
+      break;
+    }
     if (g_interrupted) failure = "interrupted";
     if (!failure.empty()) break;
     if (std::chrono::steady_clock::now() > start_deadline) {
