@@ -99,6 +99,10 @@ marths_test(test_hosts_file unit unit/test_hosts_file.cpp ${PROJECT_SOURCE_DIR}/
 target_include_directories(test_hosts_file PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(test_hosts_file PRIVATE marths_common)
 
+# The cross-site deadline against qos.link_latency (real DDS, domain 84).
+marths_test(test_cross_site_deadline dds system/test_cross_site_deadline.cpp)
+target_link_libraries(test_cross_site_deadline PRIVATE marths_common)
+
 # Multi-host system tests (issue 7): three hosts as network namespaces, one
 # test with a plain link and one with a delayed, lossy site link. They need
 # root, `ip netns` and iptables; without them they are skipped (exit 77) with
