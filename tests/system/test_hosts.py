@@ -5,7 +5,9 @@ controller and plant on `lab`, the supervisor (`marths run --hosts`), the
 recorder and the monitor on `ops`, every host with the WAN DDS profile
 (unicast peers, no multicast).
 
-- test_three_hosts_like_loopback: lockstep, the first 10 s of the record;
+- test_three_hosts_like_loopback: lockstep, the first 10 s of the record
+  (numsub reached through an ssh-like prefix: a remote shell parses its
+  command line);
   the RMS error equals the same run on loopback (same seeds; lockstep is
   deterministic: tolerance 1e-9 % on the summary's RMS, and every value of
   timeseries.csv identical).
@@ -97,7 +99,13 @@ class Hosts:
             print(f"output kept in {self.dir}")
         return False
 
-    def hosts_file(self, link_latency="0 ms", site_exec=None, extra=""):
+    def ssh_like_site(self):
+        """A prefix that treats its arguments as ssh does: joined by blanks
+        into one command line for a shell on the other side; with
+        remote_shell the launcher quotes for it (environment, inline XML)."""
+        return ["ip", "netns", "exec", f"{self.prefix}-site", "sh", "-c", 'eval "$*"', "ssh-like"], ", remote_shell: true"
+
+    def hosts_file(self, link_latency="0 ms", site_exec=None, extra="", site_extra=""):
         path = os.path.join(self.dir, "hosts.yaml")
         p = self.prefix
         site_exec = json.dumps(site_exec or ["ip", "netns", "exec", f"{p}-site"])
@@ -107,7 +115,7 @@ class Hosts:
   supervisor: ops
   link_latency: {link_latency}
 hosts:
-  site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]{extra}}}
+  site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]{extra}{site_extra}}}
   lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]{extra}}}
   ops: {{address: 10.211.0.3, exec: ip netns exec {p}-ops, dds: wan, services: [recorder, monitor]{extra}}}
 """)
@@ -202,7 +210,10 @@ def test_three_hosts_like_loopback():
         check(rc_ref == 0 and ref is not None, "the loopback run completes", failures)
         if failures:
             return 1
-        rc, s, out, wall = h.run("three_hosts", sets, hosts=h.hosts_file())
+        # numsub through an ssh-like prefix: its command line, environment
+        # and inline DDS profile go through a remote shell's parsing.
+        site_exec, site_extra = h.ssh_like_site()
+        rc, s, out, wall = h.run("three_hosts", sets, hosts=h.hosts_file(site_exec=site_exec, site_extra=site_extra))
         check(rc == 0 and s is not None, "the run across three namespace hosts completes", failures)
         if s is None:
             return 1
@@ -313,7 +324,8 @@ def test_deploy_up_start_status_down():
     failures = []
     with Hosts("d") as h:
         run_dir = os.path.join(h.dir, "deploy")
-        hosts = h.hosts_file(extra=f", run_dir: {run_dir}")
+        site_exec, site_extra = h.ssh_like_site()
+        hosts = h.hosts_file(extra=f", run_dir: {run_dir}", site_exec=site_exec, site_extra=site_extra)
         sets = ["--set", "test.duration=2", "--set", "test.domain_id=83"]
 
         def deploy(action, *extra, timeout=60):
