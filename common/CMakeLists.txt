@@ -13,6 +13,7 @@ add_library(marths_common
   node.cpp
   qos.cpp
   rt_loop.cpp
+  security.cpp
 )
 add_library(marths::common ALIAS marths_common)
 target_include_directories(marths_common PUBLIC ${PROJECT_SOURCE_DIR})

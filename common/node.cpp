@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
+#include "common/security.hpp"
 
 namespace marths {
 
@@ -30,6 +31,7 @@ void add_node_options(CLI::App& app, NodeOptions& o) {
   app.add_option("--mode", o.mode, "realtime | lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
   app.add_option("--dds-config", o.dds_config,
                  "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
+  app.add_option("--security", o.security, "DDS Security on, with the certificates of scripts/make_security.sh DIR");
 }
 
 std::string resolve_dds_config(const std::string& choice, int recv_priority) {
@@ -61,7 +63,7 @@ Node::Node(std::string service, const NodeOptions& options)
       mode_(parse_mode(options.mode)),
       domain_(static_cast<dds_domainid_t>(test_.domain_id),
               resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_))),
-      participant_(static_cast<dds_domainid_t>(test_.domain_id)),
+      participant_(security::make_participant(static_cast<dds_domainid_t>(test_.domain_id), options.security, service_)),
       target_topic(participant_, topic::kTarget),
       restoring_topic(participant_, topic::kRestoring),
       command_topic(participant_, topic::kActuatorCommand),

@@ -38,9 +38,10 @@ struct NodeOptions {
   std::vector<std::string> sets;     // --set key=value
   std::string mode = "lockstep";
   std::string dds_config = "auto";   // auto | loopback | env | PATH.xml
+  std::string security;              // DIR of scripts/make_security.sh; empty: off
 };
 
-// Adds --test, --set, --mode, --dds-config to a service's command line.
+// Adds --test, --set, --mode, --dds-config, --security to a service's command line.
 void add_node_options(CLI::App& app, NodeOptions& o);
 
 // Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,

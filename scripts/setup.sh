@@ -17,6 +17,7 @@ packages=(
   python3-numpy python3-scipy python3-h5py python3-matplotlib  # checks, report plots
   rt-tests                                 # cyclictest, for the benchmarks
   iptables libnetfilter-queue-dev          # multi-host tests in network namespaces
+  openssl                                  # scripts/make_security.sh (DDS Security certificates)
 )
 
 missing=()

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--dds-config", run.dds_config,
                       "auto (CYCLONEDDS_URI if set, else loopback) | loopback | env | PATH.xml");
   run_cmd->add_flag("!--no-progress", run.progress, "do not print progress lines");
+  run_cmd->add_option("--security", run.security, "DDS Security on: the certificates of scripts/make_security.sh DIR");
   run_cmd->add_flag("!--no-recorder", run.recorder, "do not start marths-recorder (no record.mat)");
 
   marths::launcher::CtlOptions ctl;

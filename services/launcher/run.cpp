@@ -24,6 +24,7 @@
 #include "common/metrics.hpp"
 #include "common/node.hpp"
 #include "common/qos.hpp"
+#include "common/security.hpp"
 #include "common/topics.hpp"
 #include "services/launcher/process.hpp"
 #include "services/launcher/summary.hpp"
@@ -61,7 +62,11 @@ int run(const RunOptions& o) {
   signal(SIGTERM, on_signal);
 
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
-  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+  // Every service's certificates, before any service starts (throws naming the missing file).
+  if (!o.security.empty())
+    for (const std::string& s : {std::string("plant"), std::string("controller"), o.source, std::string("recorder")})
+      (void)security::files_for(o.security, s);
+  dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(t.domain_id), o.security, "launcher");
   dds::Topic<marths_Target> target_topic(pp, topic::kTarget);
   dds::Topic<marths_Restoring> restoring_topic(pp, topic::kRestoring);
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
@@ -73,8 +78,8 @@ int run(const RunOptions& o) {
   dds::Reader<marths_Event> event_reader(pp, event_topic, qos::event(t.name));
   dds::Writer<marths_TestControl> control_writer(pp, control_topic, qos::state(t.name));
 
-  const std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode,
-                                      "--dds-config", o.dds_config};
+  std::vector<std::string> args{"--test", resolved.string(), "--mode", o.mode, "--dds-config", o.dds_config};
+  if (!o.security.empty()) args.insert(args.end(), {"--security", std::filesystem::absolute(o.security).string()});
   // The recorder first, and apart from the others: it must be matched before
   // START, and it outlives them so as to take their last samples.
   std::optional<Child> recorder;
@@ -84,6 +89,7 @@ int run(const RunOptions& o) {
     // receive thread loses samples once the keep-last writers move on.
     std::vector<std::string> rargs{"--test", resolved.string(), "--mode", o.mode, "--dds-config", o.dds_config,
                                    "--out", std::filesystem::absolute(o.out).string()};
+    if (!o.security.empty()) rargs.insert(rargs.end(), {"--security", std::filesystem::absolute(o.security).string()});
     recorder = spawn("recorder", rargs, std::filesystem::absolute(o.out) / "recorder.log");
   }
   std::vector<Child> children;

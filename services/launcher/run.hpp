@@ -15,6 +15,7 @@ struct RunOptions {
   bool progress = true;
   bool recorder = true;            // start marths-recorder (DIR/record.mat)
   std::string source = "numsub";   // the service that publishes Target and reads Restoring
+  std::string security;            // DIR of scripts/make_security.sh, passed to every service; empty: off
 };
 
 // Returns the process exit code: 0 when every step completed.
