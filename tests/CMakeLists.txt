@@ -93,3 +93,12 @@ endif()
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
+
+# DDS Security end to end (domains 93..99): certified services, and an
+# intruder program without certificates or without permission.
+add_executable(marths-intruder integration/intruder.cpp)
+target_link_libraries(marths-intruder PRIVATE marths_common)
+marths_warnings(marths-intruder)
+marths_test(test_security dds integration/test_security.cpp)
+target_compile_definitions(test_security PRIVATE MARTHS_INTRUDER="$<TARGET_FILE:marths-intruder>")
+add_dependencies(test_security marths marths-numsub marths-controller marths-plant marths-recorder marths-intruder)
