@@ -1,8 +1,13 @@
 #include "common/security.hpp"
 
+#include <chrono>
+#include <cstring>
 #include <fstream>
+#include <vector>
 
 #include <fmt/format.h>
+
+#include "common/node.hpp"
 
 namespace marths::security {
 
@@ -82,6 +87,97 @@ dds::Participant make_participant(dds_domainid_t domain, const std::string& dir,
                                     "it or did not load; Cyclone's log above says why (expired or foreign "
                                     "certificate, bad signature, no grant for domain {})",
                                     e.what(), service, dir, domain));
+  }
+}
+
+std::string guid_string(const dds_guid_t& g) {
+  std::string s;
+  for (int i = 0; i < 16; ++i) s += fmt::format("{}{:02x}", (i > 0 && i % 4 == 0) ? ":" : "", g.v[i]);
+  return s;
+}
+
+IntruderWatch::IntruderWatch(Node& node, const dds::ReaderBase& single_writer)
+    : node_(node), reader_(single_writer) {
+  const dds_entity_t pp = node.participant().handle();
+  dds::check(dds_get_guid(pp, &self_), "dds_get_guid");
+  dds::Qos own;
+  dds::check(dds_get_qos(pp, own.get()), "dds_get_qos(participant)");
+  char* ca = nullptr;
+  secured_ = dds_qget_prop(own.get(), "dds.sec.auth.identity_ca", &ca);
+  dds_free(ca);
+  participants_ = dds::Entity(dds::check(dds_create_reader(pp, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
+                                         "dds_create_reader(DCPSParticipant)"));
+  thread_ = std::thread([this] {
+    while (!stop_.load()) {
+      poll();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+}
+
+IntruderWatch::~IntruderWatch() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+void IntruderWatch::poll() {
+  const std::string domain = std::to_string(node_.test().domain_id);
+  for (;;) {
+    void* buf[8] = {};
+    dds_sample_info_t info[8];
+    const dds_return_t n = dds_take(participants_.handle(), buf, info, 8, 8);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i) {
+      const auto* p = static_cast<const dds_builtintopic_participant_t*>(buf[i]);
+      if (std::memcmp(p->key.v, self_.v, sizeof self_.v) == 0) continue;
+      const std::string guid = guid_string(p->key);
+      const bool alive = info[i].instance_state == DDS_IST_ALIVE;
+      // A participant that came and went between two polls arrives disposed
+      // only: it is still reported as having joined.
+      if (secured_ && seen_.insert(guid).second) {
+        char* process = nullptr;
+        if (info[i].valid_data && p->qos && dds_qget_prop(p->qos, "__ProcessName", &process)) {
+          char* pid = nullptr;
+          char* host = nullptr;
+          (void)dds_qget_prop(p->qos, "__Pid", &pid);
+          (void)dds_qget_prop(p->qos, "__Hostname", &host);
+          node_.event(marths_SEVERITY_ERROR, "intruder",
+                      fmt::format("participant {} (process {}, pid {}, host {}) joined domain {} without DDS "
+                                  "Security; it is refused",
+                                  guid, process, pid ? pid : "?", host ? host : "?", domain));
+          dds_free(pid);
+          dds_free(host);
+        } else {
+          node_.log(fmt::format("participant {} joined domain {} (authenticated)", guid, domain));
+        }
+        dds_free(process);
+      }
+      if (!alive && secured_) node_.log(fmt::format("participant {} left domain {}", guid, domain));
+    }
+    (void)dds_return_loan(participants_.handle(), buf, n);
+  }
+
+  // Alive writers only: a writer whose process died stays matched until its
+  // participant's lease ends, and a restarted controller is no intruder.
+  dds_liveliness_changed_status_t lc;
+  if (dds_get_liveliness_changed_status(reader_.handle(), &lc) < 0 || lc.alive_count <= 1) return;
+  dds_instance_handle_t writers[16];
+  const dds_return_t nw = dds_get_matched_publications(reader_.handle(), writers, 16);
+  if (nw <= 1) return;
+  std::vector<std::string> owners;
+  for (dds_return_t i = 0; i < nw && i < 16; ++i) {
+    dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(reader_.handle(), writers[i]);
+    if (!e) continue;
+    const std::string g = guid_string(e->participant_key);
+    if (std::find(owners.begin(), owners.end(), g) == owners.end()) owners.push_back(g);
+    dds_builtintopic_free_endpoint(e);
+  }
+  if (owners.size() <= 1) return;
+  std::string list;
+  for (const std::string& g : owners) list += (list.empty() ? "" : ", ") + g;
+  if (reported_.insert("writers:" + list).second) {
+    node_.event(marths_SEVERITY_WARNING, "intruder",
+                fmt::format("{} participants write {} (one expected): {}", owners.size(), reader_.topic_name(), list));
   }
 }
 

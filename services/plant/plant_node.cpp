@@ -15,6 +15,7 @@
 
 #include "common/clock.hpp"
 #include "common/node.hpp"
+#include "common/security.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "services/plant/lbcb_config.hpp"
 #include "services/plant/lbcb_plant.hpp"
@@ -57,7 +58,8 @@ class PlantNode {
         daq_writer_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
         command_reader_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         state_reader_(node.participant(), node.state_topic, qos::state(t_.name)),
-        ws_(node.participant()) {
+        ws_(node.participant()),
+        intruder_watch_(node, command_reader_) {
     ws_.attach(command_reader_);
     node.watch(daq_writer_, daq_stats_);
     node.watch(command_reader_, command_stats_);
@@ -247,6 +249,7 @@ class PlantNode {
   dds::Reader<marths_ActuatorCommand> command_reader_;
   dds::Reader<marths_TestState> state_reader_;
   dds::WaitSet ws_;
+  security::IntruderWatch intruder_watch_;  // Event `intruder`: unsecured participants, a second command writer
   EndpointStats daq_stats_, command_stats_;
 
   marths_ActuatorCommand cmd_{};

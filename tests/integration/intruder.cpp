@@ -97,6 +97,34 @@ int observe(const dds::Participant& pp, const TestDefinition& t, double duration
   return n > 0 ? 0 : 4;
 }
 
+int watch(const dds::Participant& pp, double duration_s) {
+  const dds_entity_t rd = dds::check(dds_create_reader(pp.handle(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
+                                     "dds_create_reader(DCPSParticipant)");
+  dds::Entity reader(rd);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
+  while (std::chrono::steady_clock::now() < end) {
+    void* buf[8] = {};
+    dds_sample_info_t info[8];
+    const dds_return_t n = dds_take(rd, buf, info, 8, 8);
+    for (int i = 0; i < n; ++i) {
+      const auto* p = static_cast<const dds_builtintopic_participant_t*>(buf[i]);
+      char* name = nullptr;
+      char* host = nullptr;
+      const bool hn = p->qos && dds_qget_prop(p->qos, "__ProcessName", &name);
+      const bool hh = p->qos && dds_qget_prop(p->qos, "__Hostname", &host);
+      fmt::print("watch: participant {:02x}{:02x}{:02x}{:02x} state {} valid {} process {} host {}\n", p->key.v[0], p->key.v[1],
+                 p->key.v[2], p->key.v[3], static_cast<int>(info[i].instance_state), info[i].valid_data,
+                 hn ? name : "-", hh ? host : "-");
+      dds_free(name);
+      dds_free(host);
+    }
+    if (n > 0) (void)dds_return_loan(rd, buf, n);
+    std::fflush(stdout);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -104,7 +132,7 @@ int main(int argc, char** argv) {
   std::string role, test, dds_config = "auto", security, identity;
   std::vector<std::string> sets;
   double duration_s = 10.0, stroke_m = 0.01;
-  app.add_option("role", role, "write | observe")->required()->check(CLI::IsMember({"write", "observe"}));
+  app.add_option("role", role, "write | observe | watch")->required()->check(CLI::IsMember({"write", "observe", "watch"}));
   app.add_option("--test", test, "the test definition (its domain, partition, site, rates)")->required();
   app.add_option("--set", sets, "as for the test");
   app.add_option("--dds-config", dds_config, "as for the services");
@@ -119,7 +147,11 @@ int main(int argc, char** argv) {
     const auto domain = static_cast<dds_domainid_t>(t.domain_id);
     dds::Domain d(domain, resolve_dds_config(dds_config));
     const dds::Participant pp = security::make_participant(domain, security, identity);
+    dds_guid_t guid;
+    dds::check(dds_get_guid(pp.handle(), &guid), "dds_get_guid");
+    fmt::print("intruder: participant {} on domain {}\n", security::guid_string(guid), domain);
     std::fflush(stdout);
+    if (role == "watch") return watch(pp, duration_s);
     return role == "write" ? write(pp, t, duration_s, stroke_m) : observe(pp, t, duration_s);
   } catch (const std::exception& e) {
     fmt::print("intruder: {}\n", e.what());

@@ -51,6 +51,12 @@ double number(const std::string& text, const std::string& pattern) {
   return std::stod(m[1]);
 }
 
+std::string guid_of(const std::string& intruder_output) {
+  std::smatch m;
+  if (!std::regex_search(intruder_output, m, std::regex("participant ([0-9a-f:]{35}) on domain"))) return "?";
+  return m[1];
+}
+
 fs::path fresh_dir(const std::string& name) {
   const auto d = fs::temp_directory_path() / (name + "_" + std::to_string(getpid()));
   fs::remove_all(d);
@@ -147,6 +153,14 @@ TEST_F(Security, IntruderWithoutCertificatesCannotMoveThePlant) {
   ASSERT_EQ(seen.exit_code, 0) << seen.output;
   EXPECT_GT(number(seen.output, "observer: ([0-9]+) DaqSample"), 1000) << seen.output;
   EXPECT_LT(number(seen.output, "max \\|stroke\\| ([0-9.eE+-]+) m"), kRestBound) << seen.output;
+  // The attempt is visible: the plant's Event names the intruder's participant
+  // and process, in the run's summary and in the plant's log.
+  const std::string summary = read_file(out / "summary.json");
+  const std::string guid = guid_of(attack.output);
+  EXPECT_NE(summary.find("\"code\": \"intruder\""), std::string::npos) << summary;
+  const std::string log = read_file(out / "plant.log");
+  EXPECT_NE(log.find("intruder: participant " + guid + " (process marths-intruder"), std::string::npos)
+      << attack.output << log;
   fs::remove_all(out);
 }
 
@@ -162,6 +176,12 @@ TEST_F(Security, WithoutSecurityTheSameIntruderMovesThePlant) {
   EXPECT_GE(number(attack.output, "readers matched at most ([0-9]+)"), 1) << attack.output;
   ASSERT_EQ(seen.exit_code, 0) << seen.output;
   EXPECT_GT(number(seen.output, "max \\|stroke\\| ([0-9.eE+-]+) m"), 1e-3) << seen.output << r.output;
+  // Without security the plant can only tell that a second participant writes
+  // its commands; it says so, naming it.
+  const std::string log = read_file(out / "plant.log");
+  EXPECT_NE(log.find("2 participants write marths_ActuatorCommand (one expected)"), std::string::npos) << log;
+  EXPECT_NE(log.find(guid_of(attack.output)), std::string::npos) << attack.output << log;
+  EXPECT_NE(read_file(out / "summary.json").find("\"code\": \"intruder\""), std::string::npos);
   fs::remove_all(out);
 }
 
@@ -173,8 +193,10 @@ TEST_F(Security, CertifiedIntruderWithoutPermissionIsRefused) {
   auto run = std::async(std::launch::async, [&] { return sh(run_cmd(out, 97, true, kAtRest)); });
   auto observer = std::async(std::launch::async, [&] { return sh(intruder("observe", 97, "recorder", "--duration 40")); });
   sleep(3);  // while the test runs
+  std::vector<std::string> guids;
   for (const char* who : {"numsub", "recorder"}) {
     const Result attack = sh(intruder("write", 97, who, "--duration 2"));
+    guids.push_back(guid_of(attack.output));
     EXPECT_EQ(attack.exit_code, 3) << who << ": " << attack.output;
     EXPECT_NE(attack.output.find("dds_create_writer(marths_ActuatorCommand) refused: Not Allowed By Security"),
               std::string::npos)
@@ -185,6 +207,13 @@ TEST_F(Security, CertifiedIntruderWithoutPermissionIsRefused) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   ASSERT_EQ(seen.exit_code, 0) << seen.output;
   EXPECT_LT(number(seen.output, "max \\|stroke\\| ([0-9.eE+-]+) m"), kRestBound) << seen.output;
+  // Refused before anything reached the wire: the plant only logs that a
+  // certified participant came and went.
+  const std::string log = read_file(out / "plant.log");
+  for (const std::string& g : guids) {
+    EXPECT_NE(log.find("participant " + g + " joined domain 97 (authenticated)"), std::string::npos) << g << "\n" << log;
+  }
+  EXPECT_EQ(read_file(out / "summary.json").find("\"code\": \"intruder\""), std::string::npos);
   fs::remove_all(out);
 }
 
