@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <iostream>
 #include <regex>
 #include <sstream>
 
@@ -144,6 +145,7 @@ TEST_F(Security, IntruderWithoutCertificatesCannotMoveThePlant) {
   const Result attack = sh(intruder("write", 95, "", "--duration 10 --stroke " + std::to_string(kIntruderStroke)));
   const Result r = run.get();
   const Result seen = observer.get();
+  std::cout << attack.output << seen.output;
   EXPECT_EQ(r.exit_code, 0) << r.output;
   // Nobody in the secured test matched the intruder's writer.
   EXPECT_EQ(attack.exit_code, 0) << attack.output;
@@ -172,6 +174,7 @@ TEST_F(Security, WithoutSecurityTheSameIntruderMovesThePlant) {
   const Result attack = sh(intruder("write", 96, "", "--duration 10 --stroke " + std::to_string(kIntruderStroke)));
   const Result r = run.get();
   const Result seen = observer.get();
+  std::cout << attack.output << seen.output;
   EXPECT_EQ(attack.exit_code, 0) << attack.output;
   EXPECT_GE(number(attack.output, "readers matched at most ([0-9]+)"), 1) << attack.output;
   ASSERT_EQ(seen.exit_code, 0) << seen.output;
@@ -196,6 +199,7 @@ TEST_F(Security, CertifiedIntruderWithoutPermissionIsRefused) {
   std::vector<std::string> guids;
   for (const char* who : {"numsub", "recorder"}) {
     const Result attack = sh(intruder("write", 97, who, "--duration 2"));
+    std::cout << who << ": " << attack.output;
     guids.push_back(guid_of(attack.output));
     EXPECT_EQ(attack.exit_code, 3) << who << ": " << attack.output;
     EXPECT_NE(attack.output.find("dds_create_writer(marths_ActuatorCommand) refused: Not Allowed By Security"),
@@ -204,6 +208,7 @@ TEST_F(Security, CertifiedIntruderWithoutPermissionIsRefused) {
   }
   const Result r = run.get();
   const Result seen = observer.get();
+  std::cout << seen.output;
   EXPECT_EQ(r.exit_code, 0) << r.output;
   ASSERT_EQ(seen.exit_code, 0) << seen.output;
   EXPECT_LT(number(seen.output, "max \\|stroke\\| ([0-9.eE+-]+) m"), kRestBound) << seen.output;
