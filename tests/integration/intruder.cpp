@@ -6,6 +6,8 @@
 //   observe  reads the plant's DaqSample (a witness: did the plant move?) and
 //            prints the largest |stroke| seen; it stops 2 s after the last
 //            sample or after --duration.
+//   watch    prints each participant that DCPSParticipant reports (process
+//            and host where announced): what a service can see of others.
 // With --security DIR --identity NAME it uses NAME's certificate and
 // permissions from DIR; without, it has none.
 #include <chrono>
