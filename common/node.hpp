@@ -38,9 +38,10 @@ struct NodeOptions {
   std::vector<std::string> sets;     // --set key=value
   std::string mode = "lockstep";
   std::string dds_config = "auto";   // auto | loopback | env | PATH.xml
+  std::string security;              // DIR of scripts/make_security.sh; empty: off
 };
 
-// Adds --test, --set, --mode, --dds-config to a service's command line.
+// Adds --test, --set, --mode, --dds-config, --security to a service's command line.
 void add_node_options(CLI::App& app, NodeOptions& o);
 
 // Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,
@@ -49,6 +50,10 @@ void add_node_options(CLI::App& app, NodeOptions& o);
 // In realtime mode the built-in loopback configuration also runs Cyclone's
 // receive thread SCHED_FIFO at `recv_priority` (0: normal scheduling).
 std::string resolve_dds_config(const std::string& choice, int recv_priority = 0);
+
+// The DDS receive thread's SCHED_FIFO priority for a mode: 0 (none) but in
+// realtime where FIFO is allowed.
+int dds_recv_priority(Mode mode, const TestDefinition& t);
 
 // Counters of one endpoint that the service updates itself (real-time safe:
 // relaxed atomics), besides the DDS statuses read by the status thread.

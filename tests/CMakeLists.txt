@@ -126,3 +126,11 @@ foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_ot
   set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_NETDELAY=${MARTHS_NETDELAY}")
 endforeach()
+# DDS Security end to end (domains 93..99): certified services, and an
+# intruder program without certificates or without permission.
+add_executable(marths-intruder integration/intruder.cpp)
+target_link_libraries(marths-intruder PRIVATE marths_common)
+marths_warnings(marths-intruder)
+marths_test(test_security dds integration/test_security.cpp)
+target_compile_definitions(test_security PRIVATE MARTHS_INTRUDER="$<TARGET_FILE:marths-intruder>")
+add_dependencies(test_security marths marths-numsub marths-controller marths-plant marths-recorder marths-intruder)

@@ -26,6 +26,7 @@
 #include "common/metrics.hpp"
 #include "common/node.hpp"
 #include "common/qos.hpp"
+#include "common/security.hpp"
 #include "common/topics.hpp"
 #include "services/launcher/hosts.hpp"
 #include "services/launcher/process.hpp"
@@ -76,9 +77,18 @@ int run(const RunOptions& o) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
 
+  // With DDS Security, the hosts file's folder wins over --security.
+  const std::filesystem::path security_dir =
+      dep && !dep->security_dir.empty() ? dep->security_dir
+                                        : (o.security.empty() ? std::filesystem::path{} : std::filesystem::absolute(o.security));
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id),
-                     dep ? dds_config_xml(*dep, dep->supervisor_host()) : resolve_dds_config(o.dds_config));
-  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+                     dep ? dds_config_xml(*dep, dep->supervisor_host()) : resolve_dds_config(o.dds_config, dds_recv_priority(mode, t)));
+  // Every service's certificates, before any service starts (throws naming the missing file).
+  if (!security_dir.empty())
+    for (const std::string& s : {std::string("plant"), std::string("controller"), o.source, std::string("recorder")})
+      (void)security::files_for(security_dir, s);
+  dds::Participant pp =
+      security::make_participant(static_cast<dds_domainid_t>(t.domain_id), security_dir.string(), "launcher");
   dds::Topic<marths_Target> target_topic(pp, topic::kTarget);
   dds::Topic<marths_Restoring> restoring_topic(pp, topic::kRestoring);
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
@@ -99,6 +109,7 @@ int run(const RunOptions& o) {
     SpawnOptions so;
     if (!dep) {
       args.insert(args.end(), {"--dds-config", o.dds_config});
+      if (!security_dir.empty()) args.insert(args.end(), {"--security", security_dir.string()});
       return std::pair{args, so};
     }
     const Host& h = dep->host_of(service);
@@ -107,7 +118,8 @@ int run(const RunOptions& o) {
     so.bin_dir = h.bin_dir;
     so.env.emplace_back("CYCLONEDDS_URI", dds_config_xml(*dep, h));
     args.insert(args.end(), {"--dds-config", "env"});
-    if (!dep->security_dir.empty()) args.insert(args.end(), {"--security", dep->security_dir.string()});
+    // `marths monitor` does not take --security yet: it watches only unsecured tests.
+    if (!security_dir.empty() && service != "monitor") args.insert(args.end(), {"--security", security_dir.string()});
     return std::pair{args, so};
   };
   auto where = [&](const std::string& service) {

@@ -18,6 +18,7 @@ struct RunOptions {
   // A hosts file (deploy/hosts/*.yaml): each service on its host, through the
   // host's exec prefix and with its DDS profile. Empty: all here, loopback.
   std::filesystem::path hosts;
+  std::string security;            // DIR of scripts/make_security.sh, passed to every service; empty: off
 };
 
 // Returns the process exit code: 0 when every step completed.
