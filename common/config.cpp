@@ -489,6 +489,19 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.realtime.lock_memory = f.boolean("lock_memory", true);
     f.finish();
   }
+  {
+    // marths sysid (services/sysid): excitation and estimate.
+    Fields f = top.sub("sysid");
+    t.sysid.duration_s = f.number("duration", 60.0, "time", 0.0, 1e5, true);
+    t.sysid.band_low_hz = f.number("band_low", 0.1, "frequency", 0.0, 1e5);
+    t.sysid.band_high_hz = f.number("band_high", 25.0, "frequency", 0.0, 1e5, true);
+    t.sysid.rms = f.array6("rms", t.sysid.rms, "pose", 0.0, 1.0);
+    t.sysid.fade_s = f.number("fade", 1.0, "time", 0.0, 1e4);
+    t.sysid.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
+    t.sysid.segment_s = f.number("segment", 2.0, "time", 0.0, 1e4, true);
+    t.sysid.order = static_cast<int>(f.integer("order", 4, 1, 20));
+    f.finish();
+  }
   top.finish();
 
   // File paths are stored absolute so that the canonical form, and with it

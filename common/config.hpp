@@ -121,6 +121,19 @@ struct TestDefinition {
     bool lock_memory = true;
   } realtime;
 
+  // `marths sysid` (section sysid, optional): the excitation that
+  // marths-excite publishes as Target, and the estimate's parameters.
+  struct SysId {
+    double duration_s = 60.0;                 // excitation length, fades included
+    double band_low_hz = 0.1, band_high_hz = 25.0;
+    Array6 rms{1e-3, 1e-3, 1e-3, 0.25 * 3.14159265358979323846 / 180.0, 0.25 * 3.14159265358979323846 / 180.0,
+               0.25 * 3.14159265358979323846 / 180.0};  // per DOF, m / rad
+    double fade_s = 1.0;                      // cosine fade-in and fade-out
+    std::uint64_t seed = 1;
+    double segment_s = 2.0;                   // Welch segment (Hann, 50 % overlap)
+    int order = 4;                            // common denominator order per output
+  } sysid;
+
   std::string canonical_yaml;  // the definition after --set, as YAML
   std::uint64_t hash = 0;      // FNV-1a of canonical_yaml: all services must agree
 };

@@ -12,7 +12,8 @@ packages=(
   libsuitesparse-dev                       # KLU sparse solver
   libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev
   libhdf5-dev                              # the recorder's MAT v7.3 files
-  libceres-dev                             # calibration (least squares)
+  libceres-dev                             # calibration, sysid fit (least squares)
+  libfftw3-dev                             # sysid: spectra (H1, Welch)
   libgtest-dev libbenchmark-dev            # tests, benchmarks
   python3-numpy python3-scipy python3-h5py python3-matplotlib  # checks, report plots
   rt-tests                                 # cyclictest, for the benchmarks

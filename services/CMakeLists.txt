@@ -67,3 +67,22 @@ target_link_libraries(marths-recorder PRIVATE marths_common marths_recorder_file
 marths_warnings(marths-recorder)
 install(TARGETS marths-recorder RUNTIME DESTINATION bin)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/report.py DESTINATION share/marths)
+
+# System identification (paper 3.3 iii): the excitation, H1 with Welch
+# averaging (FFTW3, Debian's libfftw3-dev through pkg-config), the MIMO fit
+# (Ceres) and the emulator's linearised response; marths-excite publishes the
+# excitation as Target, `marths sysid` runs it and estimates.
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+add_library(marths_sysid sysid/excitation.cpp sysid/frf.cpp sysid/fit.cpp sysid/emulator_frf.cpp)
+target_include_directories(marths_sysid PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_sysid PUBLIC marths_common marths_lbcb Eigen3::Eigen
+  PRIVATE PkgConfig::FFTW3 Ceres::ceres marths_plant_config marths_calibrate fmt::fmt)
+marths_warnings(marths_sysid)
+add_executable(marths-excite sysid/excite_node.cpp)
+target_link_libraries(marths-excite PRIVATE marths_common marths_sysid)
+marths_warnings(marths-excite)
+target_sources(marths PRIVATE launcher/sysid_cmd.cpp)
+target_link_libraries(marths PRIVATE marths_sysid)
+target_compile_definitions(marths PRIVATE MARTHS_SYSID_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py")
+install(TARGETS marths-excite RUNTIME DESTINATION bin)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py DESTINATION share/marths)

@@ -93,3 +93,12 @@ endif()
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
+
+# System identification: excitation, H1, MIMO fit, the emulator's
+# linearised response (math only), and marths sysid end to end (domain 75).
+marths_test(test_sysid unit unit/test_sysid.cpp)
+target_link_libraries(test_sysid PRIVATE marths_sysid marths_plant_config)
+add_test(NAME py.Sysid.test_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_sysid.py Sysid.test_end_to_end)
+set_tests_properties(py.Sysid.test_end_to_end PROPERTIES LABELS dds TIMEOUT 240
+  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths-controller marths-plant marths-recorder)

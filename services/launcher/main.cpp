@@ -3,6 +3,7 @@
 //   marths ctl start|abort --test TEST.yaml
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S]
 //   marths report DIR
+//   marths sysid TEST.yaml --out DIR
 #include <algorithm>
 #include <iostream>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "services/launcher/monitor.hpp"
 #include "services/launcher/report.hpp"
 #include "services/launcher/run.hpp"
+#include "services/launcher/sysid_cmd.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"marths: multi-axial real-time hybrid simulation over Cyclone DDS"};
@@ -81,6 +83,17 @@ int main(int argc, char** argv) {
   cal_cmd->add_option("--poses", cal.fit_poses, "poses of the fitting pattern");
   cal_cmd->add_option("--validation-poses", cal.validation_poses, "poses of the validation pattern");
 
+  marths::launcher::SysidOptions sid;
+  CLI::App* sid_cmd = app.add_subcommand("sysid", "system identification (paper 3.3 iii): 6x6 H(f), fitted MIMO model, Bode plots");
+  sid_cmd->add_option("test", sid.test, "test definition (YAML), with an optional sysid: section")->required()->check(CLI::ExistingFile);
+  sid_cmd->add_option("--out", sid.out, "output folder (model.json, frf.json, summary.json, PNGs, run/)")->required();
+  sid_cmd->add_option("--set", sid.sets, "override a test field: key.path=value (repeatable), e.g. sysid.duration=30");
+  sid_cmd->add_option("--dds-config", sid.dds_config, "as for run");
+  sid_cmd->add_flag("!--no-progress", sid.progress, "do not print the run's progress lines");
+  sid_cmd->add_flag("!--no-recorder", sid.recorder, "do not start marths-recorder (no run/record.mat)");
+  sid_cmd->add_flag("!--no-plots", sid.plots, "do not draw the Bode plots");
+  sid_cmd->add_flag("--refit", sid.refit, "estimate and fit again from DIR/run/timeseries.csv (same test and --set), without running the loop");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
@@ -88,6 +101,7 @@ int main(int argc, char** argv) {
     if (*mon_cmd) return marths::launcher::monitor(mon);
     if (*rep_cmd) return marths::launcher::report(rep);
     if (*cal_cmd) return marths::launcher::calibrate(cal);
+    if (*sid_cmd) return marths::launcher::sysid(sid);
     if (*kin_cmd) {
       kin.direction = *ik_cmd ? "ik" : "fk";
       std::copy(kin_values.begin(), kin_values.end(), kin.values.begin());

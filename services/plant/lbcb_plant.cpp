@@ -62,9 +62,11 @@ void validate_sensor(std::string_view group, int i, const SensorParams& s) {
 
 // Parlett–Reinsch balancing with power-of-two factors (exact): the servo
 // gain a1b0·kp ≈ 3e13 sits beside unit entries, and an unbalanced
-// eigensolve would lose the slow poles to rounding.
-Eigen::MatrixXd balance(Eigen::MatrixXd a) {
+// eigensolve would lose the slow poles to rounding. Returns diag(D) with
+// D⁻¹ a D balanced.
+Eigen::VectorXd balance_scales(Eigen::MatrixXd a) {
   const Eigen::Index n = a.rows();
+  Eigen::VectorXd d = Eigen::VectorXd::Ones(n);
   bool done = false;
   for (int sweep = 0; sweep < 100 && !done; ++sweep) {
     done = true;
@@ -93,10 +95,11 @@ Eigen::MatrixXd balance(Eigen::MatrixXd a) {
         done = false;
         a.row(i) /= f;
         a.col(i) *= f;
+        d(i) *= f;
       }
     }
   }
-  return a;
+  return d;
 }
 
 }  // namespace
@@ -213,26 +216,10 @@ LbcbPlant::LbcbPlant(const LbcbPlantParams& params, double dt)
   c_col_ = p_.column.beta * k_col_;
   for (int i = 0; i < 6; ++i) rest_len_[i] = p_.actuators.rest_length(i);
 
-  // Linearisation at rest by central differences (the rhs is linear apart
-  // from the geometry, which is quadratic at rest, so this is exact up to
-  // rounding); step sizes are a small fraction of each state's scale.
-  Eigen::MatrixXd a(kStates, kStates);
-  const lbcb::Vec6 zero{};
-  for (int j = 0; j < kStates; ++j) {
-    double h = 1e-7;
-    if (j >= kAct) {
-      const int k = (j - kAct) % 3;
-      h = k == kQ ? 1e-2 : (k == kQd ? 1.0 : 1e-3);
-    } else if (j >= kV) {
-      h = 1e-5;
-    }
-    State xp = State::Zero();
-    State xm = State::Zero();
-    xp(j) = h;
-    xm(j) = -h;
-    a.col(j) = (rhs(xp, zero) - rhs(xm, zero)) / (2.0 * h);
-  }
-  const Eigen::EigenSolver<Eigen::MatrixXd> eig(balance(a), false);
+  const Linearization lin = linearize();
+  const Eigen::MatrixXd balanced =
+      lin.balance.cwiseInverse().asDiagonal() * lin.a * lin.balance.asDiagonal();
+  const Eigen::EigenSolver<Eigen::MatrixXd> eig(balanced, false);
   if (eig.info() != Eigen::Success) {
     throw std::invalid_argument("lbcb_plant: closed-loop eigenvalues did not converge");
   }
@@ -264,6 +251,40 @@ LbcbPlant::LbcbPlant(const LbcbPlantParams& params, double dt)
           std::to_string(static_cast<int>(std::ceil(lambda_max_ * dt_ / kLambdaHMax))) + ")");
     }
   }
+}
+
+LbcbPlant::Linearization LbcbPlant::linearize() const {
+  // Central differences (the rhs is linear apart from the geometry, which is
+  // quadratic at rest, so this is exact up to rounding); step sizes are a
+  // small fraction of each state's scale.
+  Linearization lin;
+  lin.a.resize(kStates, kStates);
+  lin.b.resize(kStates, 6);
+  const lbcb::Vec6 zero{};
+  for (int j = 0; j < kStates; ++j) {
+    double h = 1e-7;
+    if (j >= kAct) {
+      const int k = (j - kAct) % 3;
+      h = k == kQ ? 1e-2 : (k == kQd ? 1.0 : 1e-3);
+    } else if (j >= kV) {
+      h = 1e-5;
+    }
+    State xp = State::Zero();
+    State xm = State::Zero();
+    xp(j) = h;
+    xm(j) = -h;
+    lin.a.col(j) = (rhs(xp, zero) - rhs(xm, zero)) / (2.0 * h);
+  }
+  for (int i = 0; i < 6; ++i) {
+    const double h = 1e-4;  // m; the command enters linearly
+    lbcb::Vec6 cp{};
+    lbcb::Vec6 cm{};
+    cp[i] = h;
+    cm[i] = -h;
+    lin.b.col(i) = (rhs(State::Zero(), cp) - rhs(State::Zero(), cm)) / (2.0 * h);
+  }
+  lin.balance = balance_scales(lin.a);
+  return lin;
 }
 
 LbcbPlant::State LbcbPlant::rhs(const State& x, const lbcb::Vec6& cmd) const noexcept {

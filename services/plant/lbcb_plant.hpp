@@ -161,6 +161,18 @@ class LbcbPlant {
   const Eigen::VectorXcd& poles() const noexcept { return poles_; }
   const State& state() const noexcept { return x_; }
 
+  // The linearisation at rest, state' = a·state + b·stroke_cmd (state as
+  // state(), central differences; exact up to rounding, see the
+  // constructor), with the diagonal power-of-two scaling `balance` = diag(D)
+  // for which D⁻¹ a D is balanced (Parlett–Reinsch): the servo gain sits
+  // beside unit entries, so eigenvalues and matrix functions are computed on
+  // the balanced matrices. Not real-time safe (allocates).
+  struct Linearization {
+    Eigen::MatrixXd a, b;
+    Eigen::VectorXd balance;
+  };
+  Linearization linearize() const;
+
  private:
   State rhs(const State& x, const lbcb::Vec6& cmd) const noexcept;
   void check_state() noexcept;
