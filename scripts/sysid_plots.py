@@ -50,13 +50,18 @@ def main(d):
         for i in range(6):
             for k in range(6):
                 ax = axes[i, k]
+                # Phases on one branch: the fitted curve unwrapped, the others
+                # within 180 deg of it (a noisy off-diagonal would otherwise
+                # unwrap into whole turns).
+                ref = np.unwrap(np.angle(hf[shown, i, k]))
                 for label, h, style in curves:
                     sel = excited if h is hm else shown
                     if kind == "magnitude":
                         ax.semilogy(f[sel], np.abs(h[sel, i, k]) * scale[i, k], label=label, **style)
                     else:
-                        ph = np.degrees(np.unwrap(np.angle(h[sel, i, k])))
-                        ax.plot(f[sel], ph, label=label, **style)
+                        r = ref[: sel.sum()]
+                        ph = r + np.angle(np.exp(1j * (np.angle(h[sel, i, k]) - r)))
+                        ax.plot(f[sel], np.degrees(ph), label=label, **style)
                 ax.axvspan(lo, hi, color="0.93", zorder=-1)
                 ax.grid(True, lw=0.3)
                 if i == 0:
