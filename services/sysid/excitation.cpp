@@ -1,4 +1,5 @@
 #include "services/sysid/excitation.hpp"
+#include "services/sysid/fft.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +7,6 @@
 #include <numbers>
 #include <random>
 
-#include <fftw3.h>
 #include <fmt/format.h>
 
 #include "common/lbcb_geometry.hpp"
@@ -16,40 +16,6 @@ namespace marths::sysid {
 namespace {
 
 constexpr const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
-
-// One real FFTW plan pair of length n over owned buffers (RAII).
-class RealFft {
- public:
-  explicit RealFft(int n)
-      : n_(n),
-        time_(static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(n)))),
-        freq_(static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(n / 2 + 1)))) {
-    if (time_ == nullptr || freq_ == nullptr) throw std::bad_alloc();
-    forward_ = fftw_plan_dft_r2c_1d(n, time_, freq_, FFTW_ESTIMATE);
-    backward_ = fftw_plan_dft_c2r_1d(n, freq_, time_, FFTW_ESTIMATE);
-    if (forward_ == nullptr || backward_ == nullptr) throw std::runtime_error("fftw: cannot plan a transform");
-  }
-  ~RealFft() {
-    fftw_destroy_plan(forward_);
-    fftw_destroy_plan(backward_);
-    fftw_free(time_);
-    fftw_free(freq_);
-  }
-  RealFft(const RealFft&) = delete;
-  RealFft& operator=(const RealFft&) = delete;
-  double* time() { return time_; }
-  std::complex<double>* freq() { return reinterpret_cast<std::complex<double>*>(freq_); }
-  void forward() { fftw_execute(forward_); }
-  // Unnormalised, as FFTW: the caller divides by n.
-  void backward() { fftw_execute(backward_); }
-  int size() const { return n_; }
-
- private:
-  int n_;
-  double* time_;
-  fftw_complex* freq_;
-  fftw_plan forward_ = nullptr, backward_ = nullptr;
-};
 
 }  // namespace
 

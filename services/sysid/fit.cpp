@@ -21,8 +21,9 @@ cd polyval(const Eigen::VectorXd& c, cd s) {
 }
 
 // Monic polynomial of order n (ascending, n + 1 coefficients) from the
-// factor parameters: pairs (ζ, ω) of s² + 2ζω s + ω², and a last c of s + c.
-Eigen::VectorXd expand(const std::vector<double>& p, int n) {
+// factor parameters: nq pairs (ζ, ω) of s² + 2ζω s + ω², then n − 2 nq
+// values c of s + c.
+Eigen::VectorXd expand(const std::vector<double>& p, int nq, int n) {
   Eigen::VectorXd poly = Eigen::VectorXd::Ones(1);
   auto times = [&](const Eigen::VectorXd& f) {
     Eigen::VectorXd r = Eigen::VectorXd::Zero(poly.size() + f.size() - 1);
@@ -30,46 +31,66 @@ Eigen::VectorXd expand(const std::vector<double>& p, int n) {
       for (Eigen::Index b = 0; b < f.size(); ++b) r(a + b) += poly(a) * f(b);
     poly = r;
   };
-  for (int q = 0; q + 1 < n; q += 2) {
-    times((Eigen::VectorXd(3) << p[q + 1] * p[q + 1], 2.0 * p[q] * p[q + 1], 1.0).finished());
+  for (int q = 0; q < nq; ++q) {
+    times((Eigen::VectorXd(3) << p[2 * q + 1] * p[2 * q + 1], 2.0 * p[2 * q] * p[2 * q + 1], 1.0).finished());
   }
-  if (n % 2 == 1) times((Eigen::VectorXd(2) << p[n - 1], 1.0).finished());
+  for (int k = 2 * nq; k < n; ++k) times((Eigen::VectorXd(2) << p[k], 1.0).finished());
   return poly;
 }
 
-// The factor parameters of a monic polynomial's roots, unstable roots
-// reflected into the left half plane (the fit starts stable).
-std::vector<double> factors_from_roots(Eigen::VectorXcd roots, int n) {
-  std::vector<cd> complex_roots;
-  std::vector<double> real_roots;
+// The factor parameters of a polynomial's roots: complex pairs as (ζ, ω),
+// real roots as c; unstable roots reflected into the left half plane (the
+// fit starts stable). Returns the number of quadratic factors in nq.
+std::vector<double> factors_from_roots(const Eigen::VectorXcd& roots, int& nq) {
+  std::vector<double> quad, real;
   for (Eigen::Index k = 0; k < roots.size(); ++k) {
     cd r = roots(k);
     if (r.real() > 0.0) r = {-r.real(), r.imag()};
-    if (r.real() > -1e-6) r = {-1e-6, r.imag()};
     if (std::abs(r.imag()) > 1e-9 * std::max(1.0, std::abs(r))) {
-      if (r.imag() > 0.0) complex_roots.push_back(r);
+      if (r.imag() > 0.0) {
+        quad.push_back(-r.real() / std::abs(r));
+        quad.push_back(std::abs(r));
+      }
     } else {
-      real_roots.push_back(r.real());
+      real.push_back(-r.real());
     }
   }
-  std::sort(real_roots.begin(), real_roots.end());
-  std::vector<double> p;
-  for (const cd& r : complex_roots) {
-    p.push_back(-r.real() / std::abs(r));
-    p.push_back(std::abs(r));
+  nq = static_cast<int>(quad.size() / 2);
+  quad.insert(quad.end(), real.begin(), real.end());
+  return quad;
+}
+
+// Start values with nq quadratic factors: the SK complex pairs first (the
+// largest first), then neighbouring real roots paired (ζ = 1 from two
+// equal ones, else their geometric mean); extra pairs become two real
+// poles at |r|; the rest real poles.
+std::vector<double> start_factors(const Eigen::VectorXcd& roots, int nq, int n) {
+  int have = 0;
+  std::vector<double> f = factors_from_roots(roots, have);
+  std::vector<std::pair<double, double>> quads;
+  for (int q = 0; q < have; ++q) quads.emplace_back(f[2 * q], f[2 * q + 1]);
+  std::vector<double> reals(f.begin() + 2 * have, f.end());
+  std::sort(quads.begin(), quads.end(), [](auto& a, auto& b) { return a.second > b.second; });
+  while (static_cast<int>(quads.size()) > nq) {
+    reals.push_back(quads.back().second);
+    reals.push_back(quads.back().second);
+    quads.pop_back();
   }
-  std::size_t k = 0;
-  for (; k + 1 < real_roots.size() && static_cast<int>(p.size()) + 2 <= n - n % 2; k += 2) {
-    const double w = std::sqrt(real_roots[k] * real_roots[k + 1]);
-    p.push_back(-(real_roots[k] + real_roots[k + 1]) / (2.0 * w));
-    p.push_back(w);
+  std::sort(reals.begin(), reals.end());
+  while (static_cast<int>(quads.size()) < nq && reals.size() >= 2) {
+    const double a = reals[reals.size() - 1], b = reals[reals.size() - 2];
+    const double w = std::sqrt(std::max(a * b, 1e-12));
+    quads.emplace_back(std::min(1.0, (a + b) / (2.0 * w)), w);
+    reals.resize(reals.size() - 2);
   }
-  if (n % 2 == 1) p.push_back(k < real_roots.size() ? -real_roots[k++] : 1.0);
-  // A count mismatch (a complex pair where the odd factor sits) is filled
-  // with a neutral guess.
-  while (static_cast<int>(p.size()) < n) p.insert(p.begin() + (p.size() / 2) * 2, {1.0, 1.0});
-  p.resize(static_cast<std::size_t>(n));
-  return p;
+  std::vector<double> out;
+  for (auto& q : quads) {
+    out.push_back(q.first);
+    out.push_back(q.second);
+  }
+  out.insert(out.end(), reals.begin(), reals.end());
+  out.resize(static_cast<std::size_t>(n), 1.0);
+  return out;
 }
 
 Eigen::VectorXcd roots_of_monic(const Eigen::VectorXd& poly) {
@@ -90,7 +111,7 @@ struct Line {
 // (N_j(jω)/D(jω) − H_j), real and imaginary parts.
 struct RowResidual {
   const Line* line;
-  int n, m;
+  int n, nq, m;
   const Eigen::VectorXd* scale;  // per input: in_scale_j / out_scale_i
 
   template <typename T>
@@ -99,15 +120,15 @@ struct RowResidual {
     const T* num = params[1];
     const double w = line->w;
     T dr(1.0), di(0.0);
-    for (int q = 0; q + 1 < n; q += 2) {
-      const T fr = p[q + 1] * p[q + 1] - T(w * w);
-      const T fi = T(2.0) * p[q] * p[q + 1] * w;
+    for (int q = 0; q < nq; ++q) {
+      const T fr = p[2 * q + 1] * p[2 * q + 1] - T(w * w);
+      const T fi = T(2.0) * p[2 * q] * p[2 * q + 1] * w;
       const T r = dr * fr - di * fi;
       di = dr * fi + di * fr;
       dr = r;
     }
-    if (n % 2 == 1) {
-      const T fr = p[n - 1];
+    for (int k = 2 * nq; k < n; ++k) {
+      const T fr = p[k];
       const T fi(w);
       const T r = dr * fr - di * fi;
       di = dr * fi + di * fr;
@@ -251,7 +272,7 @@ MimoModel fit_mimo(const std::vector<double>& f, const std::vector<Eigen::Matrix
     {
       Eigen::VectorXd prev = den;
       // A neutral start: all poles near the band edge.
-      prev = expand(std::vector<double>(static_cast<std::size_t>(n), 1.0), n);
+      prev = expand(std::vector<double>(static_cast<std::size_t>(n), 1.0), 0, n);
       for (int it = 0; it < o.sk_iterations; ++it) {
         const Eigen::Index unknowns = n + m * n;
         Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * static_cast<Eigen::Index>(lines.size()) * m, unknowns);
@@ -284,55 +305,74 @@ MimoModel fit_mimo(const std::vector<double>& f, const std::vector<Eigen::Matrix
         prev = den;
       }
     }
-    std::vector<double> fac = factors_from_roots(roots_of_monic(den), n);
-    ceres::Problem problem;
-    std::vector<double> numv(static_cast<std::size_t>(m * n));
-    for (const Line& ln : lines) {
-      auto* cost = new ceres::DynamicAutoDiffCostFunction<RowResidual, 8>(
-          new RowResidual{&ln, n, static_cast<int>(m), &scale});
-      cost->AddParameterBlock(n);
-      cost->AddParameterBlock(static_cast<int>(m * n));
-      cost->SetNumResiduals(static_cast<int>(2 * m));
-      problem.AddResidualBlock(cost, nullptr, fac.data(), numv.data());
-    }
-    // Poles below half the lowest line are not identifiable, nor are modes
-    // damped less than min_damping (they would be pole-zero artefacts of a
-    // noisy line): bound ω, ζ and c so that the model is well posed for a
-    // controller design. Start inside the bounds.
-    const double w_min = 0.5 * 2.0 * std::numbers::pi * o.f_min / w0;
-    for (int q = 0; q + 1 < n; q += 2) {
-      fac[q] = std::clamp(fac[q], o.min_damping, 50.0);
-      fac[q + 1] = std::clamp(fac[q + 1], w_min, 100.0);
-      problem.SetParameterLowerBound(fac.data(), q, o.min_damping);
-      problem.SetParameterUpperBound(fac.data(), q, 50.0);
-      problem.SetParameterLowerBound(fac.data(), q + 1, w_min);
-      problem.SetParameterUpperBound(fac.data(), q + 1, 100.0);
-    }
-    if (n % 2 == 1) {
-      fac[n - 1] = std::clamp(fac[n - 1], w_min, 100.0);
-      problem.SetParameterLowerBound(fac.data(), n - 1, w_min);
-      problem.SetParameterUpperBound(fac.data(), n - 1, 100.0);
-    }
-    {
-      const Eigen::MatrixXd num = solve_numerators(lines, expand(fac, n), n, static_cast<int>(m), scale);
+    // Every split of the n poles into complex pairs and real poles is
+    // tried from the SK roots (a pair cannot split into two real poles
+    // during the fit, nor two real poles merge into a pair); the lowest
+    // cost wins.
+    const Eigen::VectorXcd sk_roots = roots_of_monic(den);
+    const double w_min = 2.0 * std::numbers::pi * o.f_min / w0;
+    struct Trial {
+      int nq = 0;
+      std::vector<double> fac, numv;
+      ceres::Solver::Summary summary;
+    };
+    Trial best;
+    bool have_best = false;
+    for (int nq = 0; 2 * nq <= n; ++nq) {
+      Trial tr;
+      tr.nq = nq;
+      tr.fac = start_factors(sk_roots, nq, n);
+      tr.numv.assign(static_cast<std::size_t>(m * n), 0.0);
+      ceres::Problem problem;
+      for (const Line& ln : lines) {
+        auto* cost = new ceres::DynamicAutoDiffCostFunction<RowResidual, 8>(
+            new RowResidual{&ln, n, nq, static_cast<int>(m), &scale});
+        cost->AddParameterBlock(n);
+        cost->AddParameterBlock(static_cast<int>(m * n));
+        cost->SetNumResiduals(static_cast<int>(2 * m));
+        problem.AddResidualBlock(cost, nullptr, tr.fac.data(), tr.numv.data());
+      }
+      // Poles below the lowest line are not identifiable, nor are modes
+      // damped less than min_damping (they would be pole-zero artefacts of
+      // noisy lines): bound ω, ζ (up to 1: distinct real poles are the
+      // linear factors) and c, so that the model is well posed for a
+      // controller design. Start inside the bounds.
+      auto bound = [&](int k, double lo, double hi) {
+        tr.fac[static_cast<std::size_t>(k)] = std::clamp(tr.fac[static_cast<std::size_t>(k)], lo, hi);
+        problem.SetParameterLowerBound(tr.fac.data(), k, lo);
+        problem.SetParameterUpperBound(tr.fac.data(), k, hi);
+      };
+      for (int q = 0; q < nq; ++q) {
+        bound(2 * q, o.min_damping, 1.0);
+        bound(2 * q + 1, w_min, 100.0);
+      }
+      for (int k = 2 * nq; k < n; ++k) bound(k, w_min, 100.0);
+      const Eigen::MatrixXd num = solve_numerators(lines, expand(tr.fac, nq, n), n, static_cast<int>(m), scale);
       for (Eigen::Index j = 0; j < m; ++j)
-        for (int k = 0; k < n; ++k) numv[static_cast<std::size_t>(j * n + k)] = num(j, k);
+        for (int k = 0; k < n; ++k) tr.numv[static_cast<std::size_t>(j * n + k)] = num(j, k);
+      ceres::Solver::Options so;
+      so.linear_solver_type = ceres::DENSE_QR;
+      so.max_num_iterations = o.max_iterations;
+      so.function_tolerance = 1e-12;
+      so.parameter_tolerance = 1e-12;
+      so.gradient_tolerance = 1e-14;
+      ceres::Solve(so, &problem, &tr.summary);
+      if (!have_best || tr.summary.final_cost < best.summary.final_cost) {
+        best = std::move(tr);
+        have_best = true;
+      }
     }
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = o.max_iterations;
-    so.function_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-12;
-    so.gradient_tolerance = 1e-14;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
+    const int nq = best.nq;
+    const std::vector<double>& fac = best.fac;
+    const std::vector<double>& numv = best.numv;
+    const ceres::Solver::Summary& summary = best.summary;
 
     RowModel r;
     r.iterations = static_cast<int>(summary.iterations.size());
     r.initial_cost = summary.initial_cost;
     r.final_cost = summary.final_cost;
     // Back to physical s = ω0 s': D(s) = ω0^n D'(s/ω0), N(s) = ω0^n N'(s/ω0).
-    const Eigen::VectorXd dn = expand(fac, n);
+    const Eigen::VectorXd dn = expand(fac, nq, n);
     r.den.resize(n);
     for (int k = 0; k < n; ++k) r.den(k) = dn(k) * std::pow(w0, n - k);
     r.num.resize(m, n);

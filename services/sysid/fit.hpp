@@ -1,8 +1,9 @@
 // A parametric MIMO model fitted to a measured frequency response: one
 // common denominator per output (row), H_ij(s) = N_ij(s) / D_i(s), D_i monic
 // of order n and stable by construction (a product of quadratic factors
-// s² + 2ζω s + ω² with ζ ≥ min_damping and ω at least half the lowest line,
-// and s + c, c as ω, for odd n), N_ij of
+// s² + 2ζω s + ω², min_damping ≤ ζ ≤ 1, and s + c, with ω and c at least
+// the lowest fitted line, 2π f_min: poles below it are not identifiable;
+// how many of each follows from the initial roots), N_ij of
 // degree n − 1 (strictly proper, as the servo loop is). Initial values by
 // Sanathanan–Koerner iterations (linear least squares), then Ceres
 // Levenberg–Marquardt on the complex error, weighted by the multiple

@@ -6,40 +6,9 @@
 #include <stdexcept>
 #include <string>
 
-#include <fftw3.h>
+#include "services/sysid/fft.hpp"
 
 namespace marths::sysid {
-namespace {
-
-// FFTW plan of one real-to-complex transform over owned buffers (RAII).
-class R2c {
- public:
-  explicit R2c(int n)
-      : in_(static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(n)))),
-        out_(static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(n / 2 + 1)))) {
-    if (in_ == nullptr || out_ == nullptr) throw std::bad_alloc();
-    plan_ = fftw_plan_dft_r2c_1d(n, in_, out_, FFTW_ESTIMATE);
-    if (plan_ == nullptr) throw std::runtime_error("fftw: cannot plan a transform of " + std::to_string(n));
-  }
-  ~R2c() {
-    fftw_destroy_plan(plan_);
-    fftw_free(in_);
-    fftw_free(out_);
-  }
-  R2c(const R2c&) = delete;
-  R2c& operator=(const R2c&) = delete;
-  double* in() { return in_; }
-  std::complex<double> out(int b) const { return {out_[b][0], out_[b][1]}; }
-  void run() { fftw_execute(plan_); }
-
- private:
-  double* in_;
-  fftw_complex* out_;
-  fftw_plan plan_ = nullptr;
-};
-
-}  // namespace
-
 FrfEstimate estimate_h1(const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, double fs, const WelchOptions& o) {
   const Eigen::Index n = u.rows();
   if (y.rows() != n) {
@@ -78,13 +47,13 @@ FrfEstimate estimate_h1(const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, doub
   e.gyy.assign(bins, Eigen::MatrixXcd::Zero(p, p));
   e.gyu.assign(bins, Eigen::MatrixXcd::Zero(p, m));
 
-  R2c fft(len);
+  RealFft fft(len);
   Eigen::MatrixXcd uf(bins, m), yf(bins, p);
   auto transform = [&](const Eigen::MatrixXd& x, Eigen::Index col, Eigen::Index start, Eigen::MatrixXcd& out) {
     const double mean = x.col(col).segment(start, len).mean();
-    for (int k = 0; k < len; ++k) fft.in()[k] = (x(start + k, col) - mean) * w(k);
-    fft.run();
-    for (int b = 0; b < bins; ++b) out(b, col) = fft.out(b);
+    for (int k = 0; k < len; ++k) fft.time()[k] = (x(start + k, col) - mean) * w(k);
+    fft.forward();
+    for (int b = 0; b < bins; ++b) out(b, col) = fft.freq()[b];
   };
   for (int s = 0; s < segments; ++s) {
     const Eigen::Index start = static_cast<Eigen::Index>(s) * step;
