@@ -10,7 +10,7 @@ rotations compare alike):
   identified vs linearised: diagonal |dH|/|H| < 5 %, off-diagonal |dH~| < 0.05
   fitted vs measured:       diagonal |dH|/|H| < 5 %, off-diagonal |dH~| < 0.05
 (measured on a 24 s run: at most 2.5 % and 0.029, random error of the
-estimate at coherence 0.997 with 23 averages; 20 s gives 19 averages)
+estimate at coherence 0.997 with 23 averages; the test runs 16 s, 15 averages)
   marths vs scipy:          |dH~| < 1e-9, coherence within 1e-9
 and the result the paper describes: diagonal DC gain 1 within 7 %
 (uncalibrated pins), phase lag growing with frequency, off-diagonal coupling
@@ -28,8 +28,8 @@ from scipy import signal
 BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
 SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
 DOMAIN = 75
-# Short enough for CI (about 20 s of lockstep), long enough for 19 averages.
-DURATION_S = 20
+# Short enough for CI (16 s of lockstep), long enough for 15 averages.
+DURATION_S = 16
 
 
 def load_frf(d):
