@@ -306,6 +306,11 @@ int sysid(const SysidOptions& o) {
          "by marths sysid\",\n";
     j += fmt::format("  \"test\": {},\n  \"test_hash\": \"{:016x}\",\n", jstr(t.name), t.hash);
     j += "  \"form\": \"continuous-time state space: dx/dt = A x + B u, y = C x + D u; time in s\",\n";
+    j += "  \"sampling_note\": \"fitted to data sampled at the simulation rate: u = Target x(k) (the controller "
+         "interpolates it linearly at the control rate and holds each command one control period), y = x_meas(k) "
+         "(the DAQ scan after the command of the step's last tick); the model therefore includes that "
+         "interpolation and hold within the fitted band. A companion-form realisation: balance it before "
+         "Riccati solves\",\n";
     j += "  \"inputs\": " + jarray(6, [](std::size_t d) {
       return fmt::format("{{\"name\": \"x_cmd_{}\", \"unit\": \"{}\"}}", kDof[d], unit_of(static_cast<int>(d)));
     }) + ",\n";
