@@ -344,8 +344,9 @@ TEST(EmulatorFrf, AgreesWithTheEmulatorDrivenBySines) {
       for (int i = 0; i < 6; ++i) {
         const cd r = ref[q](i, dof);
         const double scale = i == dof ? std::abs(r) : std::abs(ref[q](dof, dof));
-        // Geometry is nonlinear to second order: at 0.5 mm its share is ~1e-3.
-        EXPECT_LT(std::abs(h_sim(i) - r), 3e-3 * scale) << "output " << i << " input " << dof << " f " << f
+        // What is left: the geometry's second-order terms at 0.5 mm or 0.1°
+        // (the sine's harmonics do not project on e^{jωt}) and FK's tolerance.
+        EXPECT_LT(std::abs(h_sim(i) - r), 1e-4 * scale) << "output " << i << " input " << dof << " f " << f
                                                           << ": sim " << h_sim(i) << " linearised " << r;
       }
     }
