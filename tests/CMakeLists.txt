@@ -134,3 +134,11 @@ marths_warnings(marths-intruder)
 marths_test(test_security dds integration/test_security.cpp)
 target_compile_definitions(test_security PRIVATE MARTHS_INTRUDER="$<TARGET_FILE:marths-intruder>")
 add_dependencies(test_security marths marths-numsub marths-controller marths-plant marths-recorder marths-intruder)
+# System identification: excitation, H1, MIMO fit, the emulator's
+# linearised response (math only), and marths sysid end to end (domain 75).
+marths_test(test_sysid unit unit/test_sysid.cpp)
+target_link_libraries(test_sysid PRIVATE marths_sysid marths_plant_config)
+add_test(NAME py.Sysid.test_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_sysid.py Sysid.test_end_to_end)
+set_tests_properties(py.Sysid.test_end_to_end PROPERTIES LABELS dds TIMEOUT 240
+  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths-controller marths-plant marths-recorder)
