@@ -63,6 +63,12 @@ std::uint32_t ReaderBase::matched() const {
   return sm.current_count;
 }
 
+int ReaderBase::alive_writers() const noexcept {
+  dds_liveliness_changed_status_t lc;
+  if (dds_get_liveliness_changed_status(entity_.handle(), &lc) < 0) return -1;
+  return static_cast<int>(lc.alive_count);
+}
+
 EndpointStatus ReaderBase::status() const {
   EndpointStatus s;
   dds_requested_deadline_missed_status_t dm;

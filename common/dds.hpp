@@ -156,6 +156,11 @@ class ReaderBase {
   // Requested deadline missed, sample lost and rejected, subscription matched.
   EndpointStatus status() const;
   std::uint32_t matched() const;
+  // Matched writers whose liveliness lease is current. Real-time safe: -1 if
+  // the status cannot be read. A peer killed without a goodbye drops out of
+  // this count when its lease expires (qos.lease), which is how a service
+  // tells "slow" from "gone".
+  int alive_writers() const noexcept;
 
  protected:
   std::string topic_name_;

@@ -216,6 +216,20 @@ bool Node::abort_requested() {
   return aborted_.load();
 }
 
+bool Node::next_command(marths_TestControl& out) {
+  while (control_reader_.take(out)) {
+    if (out.test_hash != test_.hash) {
+      event(marths_SEVERITY_ERROR, "config_mismatch",
+            fmt::format("TestControl {} for definition {:016x} refused: this service loaded {:016x}",
+                        static_cast<int>(out.command), out.test_hash, test_.hash));
+      continue;
+    }
+    if (out.command == marths_CMD_ABORT) aborted_.store(true);
+    return true;
+  }
+  return false;
+}
+
 bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
                           const std::vector<const dds::ReaderBase*>& readers) {
   const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(test_.qos.start_timeout_s * 1e9);

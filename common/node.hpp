@@ -101,6 +101,7 @@ class Node {
   void watch_exec(const Histogram& exec, const std::atomic<std::uint64_t>& over_budget);
 
   void set_state(marths_ServiceState s) noexcept { state_.store(s, std::memory_order_relaxed); }
+  marths_ServiceState state() const noexcept { return state_.load(std::memory_order_relaxed); }
   void set_progress(std::uint64_t done, std::uint64_t total) noexcept {
     progress_.store(done, std::memory_order_relaxed);
     total_.store(total, std::memory_order_relaxed);
@@ -132,6 +133,12 @@ class Node {
 
   // True once TestControl ABORT was received (polled, not real-time safe).
   bool abort_requested();
+
+  // The next TestControl of this test after START (hold, resume, abort),
+  // for the service that runs the test's state machine. A command for
+  // another definition is refused with an Event naming both hashes. ABORT
+  // also sets abort_requested(). Real-time safe when nothing is there.
+  bool next_command(marths_TestControl& out);
 
   // Publishes the final status and waits (bounded) until the given writers'
   // samples are acknowledged, so that nothing sent is lost at exit.

@@ -93,3 +93,27 @@ endif()
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
+
+# The test's state machine (TestControl -> TestState) and the hold's time rate.
+marths_test(test_test_state_machine unit unit/test_test_state_machine.cpp)
+target_include_directories(test_test_state_machine PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Faults, bad input and the test's state machine end to end (issue 8), one
+# DDS domain per test (85..92), records read back by h5py.
+add_executable(inject_sample integration/inject_sample.cpp)
+target_link_libraries(inject_sample PRIVATE marths_common)
+marths_warnings(inject_sample)
+set(MARTHS_FAULT_TESTS
+  "Faults.test_hold_then_resume_keeps_the_result"
+  "Faults.test_abort_ramps_down_bounded"
+  "Faults.test_numsub_killed"
+  "Faults.test_controller_killed"
+  "Faults.test_plant_killed"
+  "Faults.test_numsub_killed_while_held"
+  "Faults.test_bad_samples_are_refused")
+foreach(name ${MARTHS_FAULT_TESTS})
+  add_test(NAME py.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_faults.py ${name})
+  set_tests_properties(py.${name} PROPERTIES LABELS dds TIMEOUT 180
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
+endforeach()
+add_dependencies(marths_py_test_deps inject_sample)

@@ -47,17 +47,20 @@ class TargetInterpolator {
   const StepTarget& from() const noexcept { return from_; }
   const StepTarget& next() const noexcept { return to_; }
 
-  // Command for tick j (1..N) of the interval; j may repeat N (hold).
-  void command(int j, Vec6& x_cmd) noexcept {
+  // Command for tick j (1..N) of the interval; j may repeat N (hold). j is
+  // fractional while a hold or a resume changes the test's time rate
+  // (TimeRate): the command then stays on the same path, only slower.
+  void command(double j, Vec6& x_cmd) noexcept {
+    const double n = static_cast<double>(n_);
     if (have_to_) {
-      const double s = j >= n_ ? 1.0 : static_cast<double>(j - j0_) / (n_ - j0_);
+      const double s = j >= n ? 1.0 : (j - j0_) / (n - j0_);
       for (int i = 0; i < 6; ++i) x_cmd[i] = c0_[i] + s * (to_.x[i] - c0_[i]);
     } else {
-      const double tau = static_cast<double>(std::min(j, n_)) / n_ * dt_;
+      const double tau = std::min(j, n) / n * dt_;
       for (int i = 0; i < 6; ++i)
         x_cmd[i] = from_.x[i] + from_.v[i] * tau + 0.5 * from_.a[i] * tau * tau;
     }
-    last_j_ = std::min(j, n_);
+    last_j_ = std::min(j, n);
     last_cmd_ = x_cmd;
   }
 
@@ -68,7 +71,7 @@ class TargetInterpolator {
   double dt_;
   StepTarget from_{}, to_{};
   bool have_to_ = false;
-  int last_j_ = 0, j0_ = 0;   // last tick commanded; tick after which x_{k+1} arrived
+  double last_j_ = 0, j0_ = 0;  // last tick commanded; tick after which x_{k+1} arrived
   Vec6 last_cmd_{}, c0_{};    // the commands at those ticks
 };
 
@@ -77,18 +80,53 @@ class TargetInterpolator {
 // profile: the actuator with the farthest to go moves at most v_max and
 // accelerates at most a_max; the others move proportionally slower. Never a
 // step: this is what an interlock, an abort or a lost numsub ends in.
+// It begins from the command's velocity v0 (per actuator, m/s): first a stop
+// along the direction of motion, each actuator decelerating uniformly so that
+// all stop together after `hold_s` (sooner if an actuator would otherwise
+// pass its stroke `limit`: the stop never leaves the limits), travelling
+// v0 T / 2; then the ramp. The stop's deceleration is |v0| / T, the test's
+// own speed over the hold time. Zero v0 holds `hold_s` still first (a limit
+// trip: never go on towards the limit).
+// The profile is one in continuous time, stretched to end exactly on a tick
+// and sampled: the per-tick differences of a sampled profile are averages
+// of its velocity and acceleration, so they keep the bounds, and the last
+// tick lands on zero at zero speed (no residual stop).
 class RampDown {
  public:
-  void start(const Vec6& from, double hold_s, double v_max, double a_max, double dt) noexcept {
-    from_ = from;
+  void start(const Vec6& from, double hold_s, double v_max, double a_max, double dt,
+             const Vec6& v0 = Vec6{}, const Vec6& limit = Vec6{1e9, 1e9, 1e9, 1e9, 1e9, 1e9}) noexcept {
+    // The stop: x_i(t) = from_i + v0_i t - v0_i t^2 / (2 T), over T ticks.
+    double v_top = 0.0;
+    for (double v : v0) v_top = std::max(v_top, std::abs(v));
+    double t_stop = v_top > 0.0 ? hold_s : 0.0;
+    for (int i = 0; i < 6; ++i) {
+      if (v0[i] == 0.0) continue;
+      const double room = v0[i] > 0.0 ? limit[i] - from[i] : limit[i] + from[i];
+      t_stop = std::min(t_stop, std::max(0.0, 2.0 * room / std::abs(v0[i])));
+    }
+    stop_ticks_ = static_cast<long>(std::floor(t_stop / dt + 1e-9));
+    stop_from_ = from;
+    v0_ = v0;
+    stop_t_ = static_cast<double>(stop_ticks_) * dt;
+    if (stop_ticks_ == 0) v0_ = Vec6{};  // no room or no motion: hold still
+    Vec6 rest = from;
+    for (int i = 0; i < 6; ++i) rest[i] += 0.5 * v0[i] * stop_t_;
+    from_ = rest;
     distance_ = 0.0;
-    for (double f : from) distance_ = std::max(distance_, std::abs(f));
-    hold_ticks_ = static_cast<long>(std::ceil(hold_s / dt));
-    v_max_ = v_max;
-    a_max_ = a_max;
+    for (double f : from_) distance_ = std::max(distance_, std::abs(f));
+    hold_ticks_ = std::max(0L, static_cast<long>(std::ceil(hold_s / dt)) - stop_ticks_);
+    stop_i_ = 0;
+    v_ = std::min(v_max, std::sqrt(a_max * distance_));  // triangular when short
+    a_ = a_max;
+    const double t_acc = v_ > 0.0 ? v_ / a_ : 0.0;
+    const double d_acc = 0.5 * v_ * t_acc;
+    t_acc_ = t_acc;
+    t_cruise_ = v_ > 0.0 ? std::max(0.0, (distance_ - 2.0 * d_acc) / v_) : 0.0;
+    const double total = 2.0 * t_acc + t_cruise_;
+    ticks_ = std::max(1L, static_cast<long>(std::ceil(total / dt - 1e-9)));
+    stretch_ = total > 0.0 ? total / (static_cast<double>(ticks_) * dt) : 1.0;  // <= 1: slower
     dt_ = dt;
-    travelled_ = 0.0;
-    speed_ = 0.0;
+    i_ = 0;
     active_ = true;
   }
   bool active() const noexcept { return active_; }
@@ -99,29 +137,46 @@ class RampDown {
       out.fill(0.0);
       return false;
     }
+    if (stop_i_ < stop_ticks_) {
+      ++stop_i_;
+      const double t = static_cast<double>(stop_i_) * dt_;
+      for (int i = 0; i < 6; ++i) out[i] = stop_from_[i] + v0_[i] * t - 0.5 * v0_[i] / stop_t_ * t * t;
+      if (stop_i_ == stop_ticks_) out = from_;  // exactly where the ramp starts
+      return true;
+    }
     if (hold_ticks_ > 0) {
       --hold_ticks_;
       out = from_;
       return true;
     }
-    const double remaining = distance_ - travelled_;
-    // Decelerate when the stopping distance reaches what is left.
-    if (speed_ * speed_ / (2.0 * a_max_) >= remaining) {
-      speed_ = std::max(speed_ - a_max_ * dt_, a_max_ * dt_);
-    } else {
-      speed_ = std::min(speed_ + a_max_ * dt_, v_max_);
-    }
-    travelled_ = std::min(distance_, travelled_ + speed_ * dt_);
-    const double s = distance_ > 0.0 ? 1.0 - travelled_ / distance_ : 0.0;
+    ++i_;
+    const double travelled = i_ >= ticks_ ? distance_ : position(static_cast<double>(i_) * dt_ * stretch_);
+    const double s = distance_ > 0.0 ? 1.0 - travelled / distance_ : 0.0;
     for (int i = 0; i < 6; ++i) out[i] = from_[i] * s;
-    if (travelled_ >= distance_) active_ = false;
+    if (i_ >= ticks_) active_ = false;
     return true;
   }
 
  private:
-  Vec6 from_{};
-  double distance_ = 0.0, v_max_ = 0.0, a_max_ = 0.0, dt_ = 0.0, travelled_ = 0.0, speed_ = 0.0;
-  long hold_ticks_ = 0;
+  // Distance covered after time t of the unstretched trapezoid.
+  double position(double t) const noexcept {
+    const double d_acc = 0.5 * a_ * t_acc_ * t_acc_;
+    if (t <= t_acc_) return 0.5 * a_ * t * t;
+    if (t <= t_acc_ + t_cruise_) return d_acc + v_ * (t - t_acc_);
+    const double td = std::min(t - t_acc_ - t_cruise_, t_acc_);
+    return std::min(distance_, d_acc + v_ * t_cruise_ + v_ * td - 0.5 * a_ * td * td);
+  }
+
+  // Where the actuators stop after the ramp from v0 (the ramp's start).
+ public:
+  const Vec6& rest_point() const noexcept { return from_; }
+
+ private:
+  Vec6 from_{}, stop_from_{}, v0_{};
+  double stop_t_ = 0.0;
+  long stop_ticks_ = 0, stop_i_ = 0;
+  double distance_ = 0.0, v_ = 0.0, a_ = 0.0, dt_ = 0.0, t_acc_ = 0.0, t_cruise_ = 0.0, stretch_ = 1.0;
+  long hold_ticks_ = 0, ticks_ = 0, i_ = 0;
   bool active_ = false;
 };
 

@@ -10,10 +10,22 @@
 // not depend on machine load. In realtime nothing blocks: a missing Target is
 // predicted, then the interval is held at its end (slow-down) and after a
 // bound the test stops with the actuators holding their last command.
-#include <cmath>
+//
+// The test's state machine (test_state_machine.hpp) runs here, the one place
+// that can bring the actuators to rest. HOLD slows the test's time rate to
+// zero (the command goes on along its path, ever slower, and stops on it),
+// so the step k pauses inside its interval and numsub waits for Restoring(k);
+// RESUME brings the rate back to one from there, with nothing to jump to.
+// ABORT does the same slow-down, then ramps the actuators to zero. A fault
+// (limit, non-finite or foreign sample, lost peer) freezes the command and
+// ramps at once: the path is no longer to be trusted.
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <cmath>
 #include <memory>
 #include <mutex>
+#include <thread>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -25,11 +37,21 @@
 #include "common/node.hpp"
 #include "services/calibrate/calibration.hpp"
 #include "services/controller/controller_model.hpp"
+#include "services/controller/test_state_machine.hpp"
 
 namespace marths::controller {
 namespace {
 
-enum class Stop { none, done, aborted, peer_lost, late_hold, pose_limit, stroke_limit, non_finite, fk_failed };
+enum class Stop {
+  none, done, aborted, peer_lost, late_hold, pose_limit, stroke_limit, non_finite, fk_failed,
+  non_finite_input, foreign_sample
+};
+
+static_assert(static_cast<int>(Phase::idle) == marths_PHASE_IDLE && static_cast<int>(Phase::armed) == marths_PHASE_ARMED &&
+              static_cast<int>(Phase::running) == marths_PHASE_RUNNING && static_cast<int>(Phase::held) == marths_PHASE_HELD &&
+              static_cast<int>(Phase::ramp_down) == marths_PHASE_RAMP_DOWN &&
+              static_cast<int>(Phase::done) == marths_PHASE_DONE && static_cast<int>(Phase::aborted) == marths_PHASE_ABORTED,
+              "Phase mirrors marths_TestPhase");
 
 const char* describe(Stop s) {
   switch (s) {
@@ -42,6 +64,8 @@ const char* describe(Stop s) {
     case Stop::stroke_limit: return "stroke command past its limit: interlock";
     case Stop::non_finite: return "non-finite command: interlock";
     case Stop::fk_failed: return "forward kinematics failed";
+    case Stop::non_finite_input: return "non-finite value in an input sample: interlock";
+    case Stop::foreign_sample: return "sample of another test definition: interlock";
   }
   return "?";
 }
@@ -100,7 +124,9 @@ class Controller {
           t_.file.string(), t_.control_rate_hz, t_.sim_rate_hz));
     }
     command_.site = t_.site;
+    command_.test_hash = t_.hash;
     restoring_.site = t_.site;
+    restoring_.test_hash = t_.hash;
     for (StepTarget& r : ring_) r.step = ~std::uint64_t{0};  // empty slot
   }
 
@@ -111,11 +137,18 @@ class Controller {
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");
     if (!node_.wait_for_start({&command_writer_, &restoring_writer_}, {&target_reader_, &daq_reader_})) {
+      apply(node_.abort_requested() ? Input::abort : Input::peer_lost);
       publish_state(marths_PHASE_ABORTED, "did not start");
       node_.finish(marths_SERVICE_FAILED, {&state_writer_});
       return 2;
     }
-    publish_state(marths_PHASE_RUNNING, "");
+    {
+      std::lock_guard lock(state_mutex_);
+      apply(Input::peers_ready);  // if the status thread has not seen READY yet
+      apply(Input::start);
+      publish_state(marths_PHASE_RUNNING, "");
+      published_phase_ = Phase::running;
+    }
 
     // Step 0 starts the first interval; wait for it in both modes.
     if (!wait_target(0)) {
@@ -123,8 +156,12 @@ class Controller {
     }
     interp_.begin(ring_[0]);
     if (node_.mode() == Mode::lockstep) {
+      const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / t_.control_rate_hz));
       while (tick(true)) {
-        if ((tick_ & 1023) == 0 && stop_ == Stop::none && node_.abort_requested()) halt(Stop::aborted);
+        if ((tick_ & 255) == 0) poll_commands();
+        // Held at rest: keep commanding the same position, at the control
+        // rate rather than as fast as the machine goes.
+        if (at_rest_on_path()) std::this_thread::sleep_for(period);
       }
     } else {
       for (const std::string& w : rt::configure_current_thread(
@@ -134,7 +171,8 @@ class Controller {
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
       loop.run([this](std::uint64_t cycle) noexcept {
-        if ((cycle & 255) == 255 && stop_ == Stop::none && node_.abort_requested()) halt(Stop::aborted);
+        if ((cycle & 255) == 255) poll_commands();
+        if ((cycle & 63) == 63) check_liveliness();
         return tick(false);
       });
       node_.log(fmt::format("realtime loop: {} cycles, {} overruns, wake-up late p99 {:.1f} us max {:.1f} us",
@@ -158,11 +196,12 @@ class Controller {
       case Daq::lost: return false;  // no plant: nothing can be moved any more
     }
     if (ramp_started_) return ramp_tick();  // stopping: only the ramp from here on
+    if (bad_daq_ != Stop::none) return halt(bad_daq_);
     const Vec6 ext = to_vec(daq_.ext);
     if (!kin_->forward(ext, x_meas_)) return halt(Stop::fk_failed);
     kin_->force(x_meas_, to_vec(daq_.force), r_meas_);
 
-    if (j_ == 1 && !restoring_sent_) {
+    if (!restoring_sent_) {
       send_restoring(interp_.from());
       restoring_sent_ = true;
       node_.set_progress(k_ + 1, n_steps_ + 1);
@@ -171,16 +210,17 @@ class Controller {
 
     // update: the interval's end target, predicted until it arrives.
     drain_targets();
+    if (bad_target_ != Stop::none) return halt(bad_target_);
     if (!interp_.has_next()) {
       if (blocking) {
         if (!wait_target(k_ + 1)) return halt(stop_);
-      } else if (j_ >= 2 && !late_counted_) {
+      } else if (phase_ > 1.0 && !late_counted_) {
         late_counted_ = true;
         ++late_targets_;
       }
       if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
     }
-    interp_.command(j_, x_cmd_);
+    interp_.command(phase_, x_cmd_);
     int index = -1;
     switch (check_strokes(x_cmd_, t_.controller.pose_limit, index)) {
       case LimitCheck::ok: break;
@@ -196,23 +236,37 @@ class Controller {
 
     // write.
     command_.tick = tick_;
-    for (int i = 0; i < 6; ++i) command_.stroke_cmd[i] = strokes_[i];
+    for (int i = 0; i < 6; ++i) {
+      stroke_vel_[i] = (strokes_[i] - command_.stroke_cmd[i]) * t_.control_rate_hz;
+      stroke_speed_[i] = std::abs(stroke_vel_[i]);
+      command_.stroke_cmd[i] = strokes_[i];
+    }
     command_.send_time_ns = wall_ns();
     if (command_writer_.write(command_)) command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
     ++tick_;
 
-    // advance within the interval, or hold its end until the target is there.
-    if (j_ < n_) {
-      ++j_;
+    // advance within the interval at the test's time rate (1 while running,
+    // down to 0 while held), or hold its end until the target is there.
+    const double rate = rate_.next();
+    if (stopping_ && rate_.settled() && rate == 0.0) return halt(Stop::aborted);
+    // At rate 1 the phase goes 1..N and the interval's last command is
+    // x_{k+1} itself, which Restoring(k+1) measures. At a rate below one a
+    // step boundary falls inside a tick: the phase carries its fraction into
+    // the next interval, so the speed along the path stays continuous, and
+    // Restoring(k+1) measures the command at most one tick before x_{k+1}.
+    const double n = static_cast<double>(n_);
+    if (phase_ + rate <= n) {
+      phase_ += rate;
     } else if (interp_.has_next()) {
       ++k_;
       interp_.begin(ring_at(k_));
-      j_ = 1;
+      phase_ = phase_ + rate - n;
       restoring_sent_ = false;
       late_counted_ = false;
       held_ticks_ = 0;
-    } else if (++held_ticks_ > max_held_ticks_) {
-      return halt(Stop::late_hold);
+    } else {
+      phase_ = n;  // hold the interval's end until its target is there
+      if (++held_ticks_ > max_held_ticks_) return halt(Stop::late_hold);
     }
     return true;
   }
@@ -234,24 +288,118 @@ class Controller {
       h_k_ = k_;
       h_held_ = held_ticks_;
       node_.set_state(marths_SERVICE_HELD);
+      const Transition tr = transition(machine_, why == Stop::done ? Input::end_of_record
+                                                 : why == Stop::aborted ? Input::abort
+                                                 : why == Stop::peer_lost || why == Stop::late_hold ? Input::peer_lost
+                                                 : Input::interlock);
+      if (tr.accepted) machine_ = tr.next;
+      phase_atomic_.store(machine_.phase, std::memory_order_release);
       halted_.store(true, std::memory_order_release);
       Vec6 from{};
       for (int i = 0; i < 6; ++i) from[i] = command_.tick > 0 ? command_.stroke_cmd[i] : 0.0;
+      // From motion, a stop along it (never a step in velocity); at a limit,
+      // or on a command that could not be computed, a freeze: going on
+      // would go on towards the limit.
+      const bool freeze = why == Stop::pose_limit || why == Stop::stroke_limit || why == Stop::non_finite ||
+                          command_.tick == 0;
       ramp_.start(from, t_.controller.ramp_hold_s, t_.controller.ramp_velocity, t_.controller.ramp_acceleration,
-                  1.0 / t_.control_rate_hz);
+                  1.0 / t_.control_rate_hz, freeze ? Vec6{} : stroke_vel_, t_.controller.stroke_limit);
     }
     return true;
   }
 
   bool ramp_tick() noexcept {
     Vec6 s{};
-    if (!ramp_.next(s)) return false;
+    if (!ramp_.next(s)) {
+      const Transition tr = transition(machine_, Input::at_rest);
+      if (tr.accepted) machine_ = tr.next;
+      return false;
+    }
     command_.tick = tick_;
     for (int i = 0; i < 6; ++i) command_.stroke_cmd[i] = s[i];
     command_.send_time_ns = wall_ns();
     if (command_writer_.write(command_)) command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
     ++tick_;
     ++ramp_ticks_;
+    return true;
+  }
+
+  // A state machine input from outside the loop (before the start).
+  void apply(Input in) {
+    const Transition tr = transition(machine_, in);
+    if (tr.accepted) machine_ = tr.next;
+    phase_atomic_.store(machine_.phase, std::memory_order_release);
+  }
+
+  // How long a hold or a resume takes: long enough that the rate's change
+  // adds at most ramp_acceleration to the path's own acceleration at the
+  // stroke speed of the moment (|rate'| <= 1.5 / T), at least 0.25 s.
+  double hold_duration() const noexcept {
+    double v = 0.0;
+    for (double x : stroke_speed_) v = std::max(v, x);
+    return std::clamp(1.5 * v / t_.controller.ramp_acceleration, 0.25, 2.0);
+  }
+
+  // TestControl after the start: hold, resume, abort. Real-time safe (a
+  // refusal is flagged and reported by the status thread).
+  void poll_commands() noexcept {
+    marths_TestControl c;
+    while (node_.next_command(c)) {
+      if (c.command == marths_CMD_START) continue;  // the START we run on (transient-local)
+      const Input in = c.command == marths_CMD_HOLD ? Input::hold
+                       : c.command == marths_CMD_RESUME ? Input::resume
+                                                        : Input::abort;
+      if (ramp_started_) continue;  // already stopping
+      const Transition tr = transition(machine_, in);
+      if (!tr.accepted) {
+        refused_input_.store(static_cast<int>(in), std::memory_order_relaxed);
+        refusal_.store(tr.refusal, std::memory_order_release);
+        continue;
+      }
+      machine_ = tr.next;
+      const double dt = 1.0 / t_.control_rate_hz;
+      switch (tr.action) {
+        case Action::slow_to_rest:
+          hold_step_ = k_;
+          rate_.change_to(0.0, hold_duration(), dt);
+          node_.set_state(marths_SERVICE_HELD);
+          break;
+        case Action::speed_up:
+          rate_.change_to(1.0, hold_duration_resume_, dt);
+          node_.set_state(marths_SERVICE_RUNNING);
+          break;
+        case Action::ramp_to_rest:
+          // Operator's abort: slow down along the path first (numsub keeps
+          // answering until it has stopped), then the ramp to zero.
+          stopping_ = true;
+          if (rate_.rate() > 0.0) rate_.change_to(0.0, hold_duration(), dt);
+          node_.set_state(marths_SERVICE_HELD);
+          break;
+        default: break;
+      }
+      if (tr.action == Action::slow_to_rest) hold_duration_resume_ = std::max(0.25, hold_duration());
+      phase_atomic_.store(machine_.phase, std::memory_order_release);
+    }
+  }
+
+  bool at_rest_on_path() const noexcept {
+    return machine_.phase == Phase::held && rate_.settled() && rate_.rate() == 0.0;
+  }
+
+  // Realtime: a peer whose liveliness lease expired is gone, not late.
+  void check_liveliness() noexcept {
+    if (ramp_started_) return;
+    if (have_target_ && target_reader_.alive_writers() == 0) {
+      lost_topic_ = "Target";
+      lost_by_lease_ = true;
+      halt(Stop::peer_lost);
+    }
+    if (have_daq_ && daq_reader_.alive_writers() == 0) daq_lost_ = true;
+  }
+
+  static bool all_finite(const double (&a)[6]) noexcept {
+    for (double x : a)
+      if (!std::isfinite(x)) return false;
     return true;
   }
 
@@ -270,6 +418,22 @@ class Controller {
       while (daq_reader_.take(s)) {
         if (s.site != t_.site) continue;
         daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+        if (s.test_hash != t_.hash) {
+          if (bad_daq_ == Stop::none) {
+            bad_daq_ = Stop::foreign_sample;
+            bad_topic_ = "DaqSample";
+            bad_hash_ = s.test_hash;
+          }
+          continue;  // never measured
+        }
+        if (!all_finite(s.stroke) || !all_finite(s.force) || !all_finite(s.ext)) {
+          if (bad_daq_ == Stop::none) {
+            bad_daq_ = Stop::non_finite_input;
+            bad_topic_ = "DaqSample";
+            bad_step_ = s.tick;
+          }
+          continue;
+        }
         if (s.command_tick > 0 && s.command_tick == command_.tick) {
           daq_stats_.latency.add(wall_ns() - s.command_send_time_ns);
         }
@@ -281,6 +445,12 @@ class Controller {
         have_daq_ = true;
       }
       if (have_daq_ && daq_.command_tick >= expected_command) return Daq::ok;
+      if (daq_lost_) {
+        stop_ = Stop::peer_lost;
+        lost_topic_ = "DaqSample";
+        lost_by_lease_ = true;
+        return Daq::lost;
+      }
       if (!blocking) {
         if (have_daq_) {
           ++stale_daq_;
@@ -293,12 +463,19 @@ class Controller {
         }
         return Daq::none;
       }
+      if (bad_daq_ != Stop::none) return Daq::ok;  // the tick halts on it
       if (monotonic_ns() - start > timeout_ns_) {
         stop_ = Stop::peer_lost;
         lost_topic_ = "DaqSample";
         return Daq::lost;
       }
-      daq_ws_.wait(DDS_MSECS(50));
+      if (daq_reader_.alive_writers() == 0) {
+        stop_ = Stop::peer_lost;
+        lost_topic_ = "DaqSample";
+        lost_by_lease_ = true;
+        return Daq::lost;
+      }
+      daq_ws_.wait(DDS_MSECS(5));
     }
   }
 
@@ -307,6 +484,31 @@ class Controller {
     while (target_reader_.take(s)) {
       if (s.site != t_.site) continue;
       target_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+      if (s.test_hash != t_.hash) {
+        // Checked first: nothing of a foreign sample is used, not even its
+        // last_step.
+        if (bad_target_ == Stop::none) {
+          bad_target_ = Stop::foreign_sample;
+          bad_topic_ = "Target";
+          bad_hash_ = s.test_hash;
+          bad_step_ = s.step;
+        }
+        continue;
+      }
+      bool finite = std::isfinite(s.t);
+      for (int i = 0; i < 6; ++i)
+        finite = finite && std::isfinite(s.x[i]) && std::isfinite(s.v[i]) && std::isfinite(s.a[i]);
+      if (!finite) {
+        // A non-finite target is never commanded, nor any of its fields
+        // used: numsub is broken (or an intruder writes), so the test stops.
+        ++non_finite_targets_;
+        if (bad_target_ == Stop::none) {
+          bad_target_ = Stop::non_finite_input;
+          bad_topic_ = "Target";
+          bad_step_ = s.step;
+        }
+        continue;
+      }
       if (have_target_ && s.step > last_target_step_ + 1) {
         target_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(s.step - last_target_step_ - 1),
                                            std::memory_order_relaxed);
@@ -318,15 +520,6 @@ class Controller {
       last_target_step_ = s.step;
       n_steps_ = s.last_step;
       have_target_ = true;
-      bool finite = true;
-      for (int i = 0; i < 6; ++i)
-        finite = finite && std::isfinite(s.x[i]) && std::isfinite(s.v[i]) && std::isfinite(s.a[i]);
-      if (!finite) {
-        // A non-finite target is never commanded; treating it as missing
-        // makes the loop hold and stop at the bound.
-        ++non_finite_targets_;
-        continue;
-      }
       ring_[s.step % kRing] = to_step_target(s);
       ring_send_ns_[s.step % kRing] = s.send_time_ns;
     }
@@ -344,16 +537,26 @@ class Controller {
       if (ring_has(step) && last_target_step_ >= step) {
         return true;
       }
+      if (bad_target_ != Stop::none) {
+        stop_ = bad_target_;
+        return false;
+      }
       if (monotonic_ns() - start > (step == 0 ? 2 * timeout_ns_ : timeout_ns_)) {
         stop_ = Stop::peer_lost;
         lost_topic_ = "Target";
         return false;
       }
-      if (node_.abort_requested()) {
+      if (step == 0 && node_.abort_requested()) {
         stop_ = Stop::aborted;
         return false;
       }
-      target_ws_.wait(DDS_MSECS(50));
+      if (have_target_ && target_reader_.alive_writers() == 0) {
+        stop_ = Stop::peer_lost;
+        lost_topic_ = "Target";
+        lost_by_lease_ = true;
+        return false;
+      }
+      target_ws_.wait(DDS_MSECS(5));
     }
   }
 
@@ -398,7 +601,12 @@ class Controller {
                             ramp_.active() ? "NOT brought to rest (plant lost)" : "ramped to rest", ramp_ticks_,
                             t_.controller.ramp_hold_s, t_.controller.ramp_velocity, t_.controller.ramp_acceleration));
     }
-    publish_state(ok ? marths_PHASE_DONE : marths_PHASE_ABORTED, reason);
+    {
+      std::lock_guard lock(state_mutex_);
+      phase_atomic_.store(ok ? Phase::done : Phase::aborted);
+      published_phase_ = ok ? Phase::done : Phase::aborted;
+      publish_state(ok ? marths_PHASE_DONE : marths_PHASE_ABORTED, reason);
+    }
     node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED,
                  {&command_writer_, &restoring_writer_, &state_writer_});
     command_writer_.unregister(command_);
@@ -425,8 +633,25 @@ class Controller {
                            reason, stop_index_, h_strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
       node_.event(marths_SEVERITY_FATAL, "interlock", reason, h_k_);
     } else if (stop_ == Stop::peer_lost) {
-      reason = fmt::format("no {} within {:g} s", lost_topic_, t_.qos.step_timeout_s);
+      const std::string who = std::string(lost_topic_) == "Target" ? "numsub" : "the plant";
+      reason = lost_by_lease_
+                   ? fmt::format("{} gone: its {} writer lost its liveliness (lease {:g} s) at step {}", who,
+                                 lost_topic_, t_.qos.lease_s, h_k_)
+                   : fmt::format("no {} within {:g} s ({} gone?)", lost_topic_, t_.qos.step_timeout_s, who);
       node_.event(marths_SEVERITY_ERROR, "peer_lost", reason, h_k_);
+    } else if (stop_ == Stop::foreign_sample) {
+      reason = fmt::format("{}: {} sample of definition {:016x}, this test is {:016x}; refused, holding the last "
+                           "command, then ramping to rest",
+                           reason, bad_topic_, bad_hash_, t_.hash);
+      node_.event(marths_SEVERITY_FATAL, "foreign_sample", reason, h_k_);
+    } else if (stop_ == Stop::non_finite_input) {
+      reason = fmt::format("{}: {} index {} has a non-finite value; refused, holding the last command, then ramping "
+                           "to rest",
+                           reason, bad_topic_, bad_step_);
+      node_.event(marths_SEVERITY_FATAL, "non_finite", reason, h_k_);
+    } else if (stop_ == Stop::aborted) {
+      reason = fmt::format("{} at step {}: slowed down along the path, then ramping to rest", reason, h_k_);
+      node_.event(marths_SEVERITY_WARNING, "aborted", reason, h_k_);
     } else if (stop_ == Stop::late_hold) {
       reason = fmt::format("{}: no Target({}) after {} held ticks (last Target and Restoring: step {} and {})",
                            reason, h_k_ + 1, h_held_, h_k_, h_k_);
@@ -442,15 +667,53 @@ class Controller {
     return reason;
   }
 
-  // Status thread, a few times a second: a halt is reported while the
+  // Status thread, a few times a second: publishes the phase as it changes
+  // (ARMED, HELD, RUNNING again, RAMP_DOWN), refusals, and a halt while the
   // actuators are still ramping, so that others stop waiting and the Event is
   // recorded even if this process is killed before the ramp ends.
   void on_status() {
-    if (!halted_.load(std::memory_order_acquire) || stop_ == Stop::done) return;
-    if (ramp_state_published_) return;
-    ramp_state_published_ = true;
-    const std::string reason = report_halt();
-    publish_state(marths_PHASE_RAMP_DOWN, reason);
+    std::lock_guard lock(state_mutex_);
+    if (published_phase_ == Phase::idle) {
+      if (node_.state() == marths_SERVICE_READY && machine_.phase == Phase::idle) {
+        apply(Input::peers_ready);
+        publish_state(marths_PHASE_ARMED, "every endpoint matched: waiting for START");
+        published_phase_ = Phase::armed;
+      }
+      return;
+    }
+    if (published_phase_ == Phase::armed) return;  // main publishes RUNNING at the start
+    if (const char* why = refusal_.exchange(nullptr, std::memory_order_acquire)) {
+      node_.event(marths_SEVERITY_WARNING, "refused",
+                  fmt::format("TestControl {} refused in phase {}: {}",
+                              to_string(static_cast<Input>(refused_input_.load())),
+                              to_string(phase_atomic_.load()), why),
+                  k_);
+    }
+    const Phase p = phase_atomic_.load(std::memory_order_acquire);
+    const bool halted = halted_.load(std::memory_order_acquire);
+    if (p == published_phase_ && !(halted && !ramp_state_published_)) return;
+    if (is_final(p)) return;  // main publishes the final phase
+    std::string reason;
+    if (p == Phase::held) {
+      reason = fmt::format("held by TestControl HOLD at step {}: slowing to rest along the path", hold_step_);
+      node_.event(marths_SEVERITY_INFO, "held", reason, hold_step_);
+    } else if (p == Phase::running) {
+      reason = fmt::format("resumed at step {}", k_);
+      node_.event(marths_SEVERITY_INFO, "resumed", reason, k_);
+    } else if (p == Phase::ramp_down) {
+      if (halted) {
+        ramp_state_published_ = true;
+        if (stop_ == Stop::done) {
+          reason = "end of record: ramping to rest";
+        } else {
+          reason = report_halt();
+        }
+      } else {
+        reason = "aborted by TestControl: slowing down along the path, then ramping to rest";
+      }
+    }
+    publish_state(static_cast<marths_TestPhase>(p), reason);
+    published_phase_ = p;
   }
 
   static constexpr std::size_t kRing = 64;
@@ -482,7 +745,22 @@ class Controller {
   marths_Restoring restoring_{};
 
   std::uint64_t k_ = 0, tick_ = 1;
-  int j_ = 1;
+  double phase_ = 1.0;  // position in the interval, ticks (fractional while the rate changes)
+  TimeRate rate_;
+  MachineState machine_;  // owned by the loop thread once started
+  std::atomic<Phase> phase_atomic_{Phase::idle};
+  std::mutex state_mutex_;  // TestState publication (status thread and main)
+  Phase published_phase_ = Phase::idle;
+  bool stopping_ = false;   // operator's abort: slowing down, then the ramp
+  double hold_duration_resume_ = 0.25;
+  std::uint64_t hold_step_ = 0;
+  Vec6 stroke_vel_{}, stroke_speed_{};  // d stroke / dt of the last command, and its size
+  std::atomic<int> refused_input_{-1};
+  std::atomic<const char*> refusal_{nullptr};
+  Stop bad_target_ = Stop::none, bad_daq_ = Stop::none;
+  const char* bad_topic_ = "";
+  std::uint64_t bad_hash_ = 0, bad_step_ = 0;
+  bool lost_by_lease_ = false, daq_lost_ = false;
   bool restoring_sent_ = false, late_counted_ = false;
   int held_ticks_ = 0, max_held_ticks_ = 1;
   RampDown ramp_;

@@ -1,5 +1,8 @@
-// `marths ctl start|abort`: the operator's TestControl for services started
-// by hand (or on several hosts).
+// `marths ctl start|hold|resume|abort`: the operator's TestControl for
+// services started by hand (or on several hosts), or beside `marths run`
+// (give it the run's DIR/test.yaml, which has the same hash). hold, resume
+// and abort wait for the controller's TestState to confirm the new phase and
+// print it, or print why the controller refused.
 #include "services/launcher/ctl.hpp"
 
 #include <chrono>
@@ -24,10 +27,15 @@ int ctl(const CtlOptions& o) {
   dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
   dds::Reader<marths_ServiceStatus> status_reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
   dds::Writer<marths_TestControl> writer(pp, control_topic, qos::state(t.name));
+  dds::Topic<marths_TestState> state_topic(pp, topic::kTestState);
+  dds::Topic<marths_Event> event_topic(pp, topic::kEvent);
+  dds::Reader<marths_TestState> state_reader(pp, state_topic, qos::state(t.name));
+  dds::Reader<marths_Event> event_reader(pp, event_topic, qos::event(t.name));
 
   marths_TestControl c{};
   copy_bounded(c.test, t.name);
-  c.seq = 1;
+  // Distinct from any earlier command of another ctl or `marths run`.
+  c.seq = static_cast<std::uint32_t>(wall_ns() / 1000000);
   c.test_hash = t.hash;
   if (o.command == "start") {
     c.command = marths_CMD_START;
@@ -61,10 +69,16 @@ int ctl(const CtlOptions& o) {
     }
   } else if (o.command == "abort") {
     c.command = marths_CMD_ABORT;
+  } else if (o.command == "hold") {
+    c.command = marths_CMD_HOLD;
+  } else if (o.command == "resume") {
+    c.command = marths_CMD_RESUME;
   } else {
-    fmt::print(stderr, "marths ctl: unknown command '{}' (start, abort)\n", o.command);
+    fmt::print(stderr, "marths ctl: unknown command '{}' (start, hold, resume, abort)\n", o.command);
     return 2;
   }
+  // The refusals and phases from before this command are not its answer.
+  const std::int64_t sent_ns = wall_ns();
   c.send_time_ns = wall_ns();
   if (!writer.write(c)) {
     fmt::print(stderr, "marths ctl: writing TestControl failed\n");
@@ -74,7 +88,41 @@ int ctl(const CtlOptions& o) {
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   (void)dds_wait_for_acks(writer.handle(), DDS_SECS(2));
   fmt::print("marths ctl: {} sent to test {} ({:016x})\n", o.command, t.name, t.hash);
-  return 0;
+  if (c.command == marths_CMD_START) return 0;
+  auto wanted = [&](marths_TestPhase p) {
+    switch (c.command) {
+      case marths_CMD_HOLD: return p == marths_PHASE_HELD;
+      case marths_CMD_RESUME: return p == marths_PHASE_RUNNING;
+      default: return p == marths_PHASE_RAMP_DOWN || p == marths_PHASE_ABORTED || p == marths_PHASE_DONE;
+    }
+  };
+  static const char* kPhase[] = {"idle", "armed", "running", "held", "ramp-down", "done", "aborted"};
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  marths_TestState st{};
+  bool have_state = false;
+  while (std::chrono::steady_clock::now() < until) {
+    marths_TestState s;
+    while (state_reader.take(s)) {
+      st = s;
+      have_state = true;
+    }
+    if (have_state && st.send_time_ns >= sent_ns && wanted(st.phase)) {
+      fmt::print("marths ctl: test {} is {} at step {}{}{}\n", t.name, kPhase[st.phase], st.step,
+                 st.reason[0] ? ": " : "", st.reason);
+      return 0;
+    }
+    marths_Event e;
+    while (event_reader.take(e)) {
+      if (e.send_time_ns >= sent_ns && std::string(e.code) == "refused") {
+        fmt::print(stderr, "marths ctl: {}: {}\n", e.source, e.message);
+        return 1;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  fmt::print(stderr, "marths ctl: no confirmation from the controller within 5 s (last phase: {})\n",
+             have_state ? kPhase[st.phase] : "none seen");
+  return 1;
 }
 
 }  // namespace marths::launcher

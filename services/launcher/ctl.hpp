@@ -6,7 +6,7 @@
 namespace marths::launcher {
 
 struct CtlOptions {
-  std::string command;             // start | abort
+  std::string command;             // start | hold | resume | abort
   std::string test;
   std::vector<std::string> sets;
   std::string dds_config = "auto";

@@ -1,6 +1,6 @@
 // marths: the operator's command. Subcommands:
 //   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...]
-//   marths ctl start|abort --test TEST.yaml
+//   marths ctl start|hold|resume|abort --test TEST.yaml
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S]
 //   marths report DIR
 #include <algorithm>
@@ -35,7 +35,9 @@ int main(int argc, char** argv) {
 
   marths::launcher::CtlOptions ctl;
   CLI::App* ctl_cmd = app.add_subcommand("ctl", "send TestControl to services started by hand");
-  ctl_cmd->add_option("command", ctl.command, "start | abort")->required()->check(CLI::IsMember({"start", "abort"}));
+  ctl_cmd->add_option("command", ctl.command, "start | hold | resume | abort")
+      ->required()
+      ->check(CLI::IsMember({"start", "hold", "resume", "abort"}));
   ctl_cmd->add_option("--test", ctl.test, "test definition (YAML), the same the services loaded")->required();
   ctl_cmd->add_option("--set", ctl.sets, "the same --set the services were given");
   ctl_cmd->add_option("--dds-config", ctl.dds_config, "as for the services");

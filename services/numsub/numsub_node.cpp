@@ -77,6 +77,7 @@ int run(Node& node) {
 
   marths_Target target{};
   target.site = t.site;
+  target.test_hash = t.hash;
   marths_Restoring rest{};
   Vec6 r_e{};
   auto publish = [&](std::uint64_t k) {
@@ -106,6 +107,13 @@ int run(Node& node) {
   const auto timeout = static_cast<dds_duration_t>(t.qos.step_timeout_s * 1e9);
   std::uint64_t k = 0;
   int status = 0;
+  // The controller's phase (fault handling): while it holds or ramps to
+  // rest, Restoring(k) may be long in coming and that is no fault; it is
+  // one when the controller's liveliness lease expires. numsub stops when
+  // the controller says the test is over (DONE, ABORTED); an ABORT from the
+  // operator alone does not stop it, since the controller slows the test
+  // down along the path first and needs the targets for that.
+  marths_TestPhase controller_phase = marths_PHASE_RUNNING;
   while (true) {
     // Wait for Restoring(k); older ones (duplicates) are skipped.
     bool got = false;
@@ -113,6 +121,14 @@ int run(Node& node) {
     while (!got) {
       while (restoring_reader.take(rest)) {
         if (rest.site != t.site) continue;
+        if (rest.test_hash != t.hash) {
+          node.event(marths_SEVERITY_FATAL, "foreign_sample",
+                     fmt::format("Restoring({}) of definition {:016x}, this test is {:016x}: refused; stopping",
+                                 rest.step, rest.test_hash, t.hash),
+                     k);
+          status = 6;
+          break;
+        }
         if (rest.step < k) continue;
         restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
         if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
@@ -120,20 +136,33 @@ int run(Node& node) {
         got = true;
         break;
       }
-      if (got) break;
-      if (node.abort_requested()) {
-        node.event(marths_SEVERITY_WARNING, "aborted", "TestControl ABORT received", k);
-        status = 3;
-        break;
-      }
+      if (got || status != 0) break;
       marths_TestState ts;
       while (state_reader.take(ts)) {
-        if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_RAMP_DOWN) {
+        if (ts.test_hash != t.hash) continue;
+        controller_phase = ts.phase;
+        if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_DONE) {
           node.event(marths_SEVERITY_WARNING, "aborted", fmt::format("the controller stopped the test: {}", ts.reason), k);
           status = 3;
         }
       }
       if (status != 0) break;
+      if (restoring_reader.alive_writers() == 0) {
+        node.event(marths_SEVERITY_ERROR, "peer_lost",
+                   fmt::format("the controller is gone: its Restoring writer lost its liveliness (lease {:g} s) "
+                               "while numsub waited for step {}",
+                               t.qos.lease_s, k),
+                   k);
+        status = 4;
+        break;
+      }
+      const bool paused = controller_phase == marths_PHASE_HELD || controller_phase == marths_PHASE_RAMP_DOWN;
+      if (paused) {
+        node.set_state(marths_SERVICE_HELD);
+        waited_from = monotonic_ns();
+      } else if (node.state() == marths_SERVICE_HELD) {
+        node.set_state(marths_SERVICE_RUNNING);
+      }
       if (monotonic_ns() - waited_from > timeout) {
         node.event(marths_SEVERITY_ERROR, "peer_lost",
                    fmt::format("no Restoring for step {} within {:g} s: controller gone?", k,
@@ -142,7 +171,7 @@ int run(Node& node) {
         status = 4;
         break;
       }
-      ws.wait(DDS_MSECS(100));
+      ws.wait(DDS_MSECS(20));
     }
     if (status != 0) break;
     if (!all_finite(rest.r_meas) || !all_finite(rest.x_meas)) {

@@ -6,6 +6,10 @@
 //             means the previous is held, as a servo-controller does).
 // It stops when the controller publishes TestState DONE or ABORTED, or when
 // commands stop arriving (the actuators then hold their last command).
+// A command of another test definition or with a non-finite stroke is
+// refused (the last good one is held) and reported at once; when the
+// controller's liveliness lease expires the plant says so and holds, as a
+// servo-controller does, until qos.step_timeout has passed.
 #include <atomic>
 #include <cmath>
 #include <type_traits>
@@ -62,12 +66,14 @@ class PlantNode {
     node.watch(daq_writer_, daq_stats_);
     node.watch(command_reader_, command_stats_);
     daq_.site = t_.site;
+    daq_.test_hash = t_.hash;
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
   }
 
   ~PlantNode() { node_.stop_status(); }
 
   int run() {
+    node_.set_status_hook([this] { report_refusals(); });
     node_.start_status();
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
       node_.finish(marths_SERVICE_FAILED, {});
@@ -107,6 +113,7 @@ class PlantNode {
         continue;
       }
       if (finished()) return;
+      check_controller();
       if (monotonic_ns() - last > timeout_ns_) {
         lost_ = true;
         return;
@@ -127,6 +134,7 @@ class PlantNode {
     plant_.step(held_strokes_);
     publish_scan();
     if ((cycle & 63) == 63 && (finished() || ramp_finished())) return false;
+    if ((cycle & 63) == 31) check_controller();
     if (monotonic_ns() - last_command_ns_ > timeout_ns_) {
       lost_ = true;
       return false;
@@ -134,8 +142,48 @@ class PlantNode {
     return true;
   }
 
+  // Real-time safe: the report is the status thread's.
+  void check_controller() noexcept {
+    if (applied_tick_ > 0 && command_reader_.alive_writers() == 0) controller_gone_.store(true);
+  }
+
+  // Status thread: what the loop refused or noticed, as Events at once.
+  void report_refusals() {
+    const std::uint64_t foreign = foreign_.load(std::memory_order_acquire);
+    if (foreign != reported_foreign_) {
+      reported_foreign_ = foreign;
+      node_.event(marths_SEVERITY_FATAL, "foreign_sample",
+                  fmt::format("{} ActuatorCommand(s) of definition {:016x} refused, this test is {:016x}; holding the "
+                              "last good command",
+                              foreign, foreign_hash_.load(), t_.hash),
+                  applied_tick_);
+    }
+    const std::uint64_t rejected = rejected_.load(std::memory_order_acquire);
+    if (rejected != reported_rejected_) {
+      reported_rejected_ = rejected;
+      node_.event(marths_SEVERITY_FATAL, "non_finite",
+                  fmt::format("{} ActuatorCommand(s) with a non-finite stroke refused (last at tick {}); holding the "
+                              "last good command",
+                              rejected, rejected_tick_.load()),
+                  applied_tick_);
+    }
+    if (controller_gone_.load() && !reported_gone_) {
+      reported_gone_ = true;
+      node_.event(marths_SEVERITY_ERROR, "peer_lost",
+                  fmt::format("the controller is gone: its ActuatorCommand writer lost its liveliness (lease {:g} s) "
+                              "after command {}; holding the last command for {:g} s",
+                              t_.qos.lease_s, applied_tick_, t_.qos.step_timeout_s),
+                  applied_tick_);
+    }
+  }
+
   void note_command(const marths_ActuatorCommand& c) noexcept {
     command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    if (c.test_hash != t_.hash) {
+      foreign_hash_.store(c.test_hash, std::memory_order_relaxed);
+      foreign_.fetch_add(1, std::memory_order_release);  // never applied, nor counted as the last command
+      return;
+    }
     if (applied_tick_ > 0 && c.tick > applied_tick_ + 1) {
       command_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(c.tick - applied_tick_ - 1),
                                           std::memory_order_relaxed);
@@ -144,7 +192,8 @@ class PlantNode {
     bool finite = true;
     for (double s : c.stroke_cmd) finite = finite && std::isfinite(s);
     if (!finite) {
-      ++rejected_;  // never move on a non-finite command: keep the last one
+      rejected_tick_.store(c.tick, std::memory_order_relaxed);
+      rejected_.fetch_add(1, std::memory_order_release);  // never move on a non-finite command: keep the last one
       return;
     }
     for (int i = 0; i < 6; ++i) held_strokes_[i] = c.stroke_cmd[i];
@@ -221,10 +270,8 @@ class PlantNode {
 
   int report() {
     report_interlock();
-    if (rejected_ > 0) {
-      node_.event(marths_SEVERITY_ERROR, "non_finite",
-                  fmt::format("{} commands with non-finite strokes were refused (last command held)", rejected_));
-    }
+    node_.stop_status();
+    report_refusals();
     if (held_ticks_ > 0) {
       node_.event(marths_SEVERITY_INFO, "held_ticks",
                   fmt::format("{} plant ticks held the previous command (no new command in time)", held_ticks_));
@@ -253,7 +300,11 @@ class PlantNode {
   marths_DaqSample daq_{};
   DaqReading reading_{};
   Vec6 held_strokes_{};
-  std::uint64_t scan_ = 0, applied_tick_ = 0, held_ticks_ = 0, rejected_ = 0;
+  std::uint64_t scan_ = 0, applied_tick_ = 0, held_ticks_ = 0;
+  std::atomic<std::uint64_t> rejected_{0}, rejected_tick_{0}, foreign_{0}, foreign_hash_{0};
+  std::atomic<bool> controller_gone_{false};
+  std::uint64_t reported_rejected_ = 0, reported_foreign_ = 0;
+  bool reported_gone_ = false;
   std::int64_t applied_send_ns_ = 0, last_command_ns_ = 0, timeout_ns_ = 0;
   int done_phase_ = 0;
   bool lost_ = false;

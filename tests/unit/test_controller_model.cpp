@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include <cmath>
 #include <limits>
 
@@ -95,6 +97,69 @@ TEST(RampDown, HoldsThenReachesRestWithBoundedVelocityAndAcceleration) {
   EXPECT_LE(max_a, a_max * (1 + 1e-6));
   // 20 mm at 5 mm/s with 0.1 s ramps at each end: about 4.1 s plus the hold.
   EXPECT_NEAR(ticks * dt, 0.25 + 0.02 / v_max + v_max / a_max, 0.01);
+}
+
+TEST(RampDown, FromMotionStopsAlongItThenRamps) {
+  // Moving at v0 when the halt comes: a uniform stop (no velocity step) over
+  // the hold time, then the ramp at its own bounds.
+  const double dt = 1.0 / 4096.0, v_max = 0.005, a_max = 0.05, hold = 0.25;
+  const Vec6 from{0.01, -0.004, 0, 0, 0, 0};
+  const Vec6 v0{0.02, -0.008, 0, 0, 0, 0};
+  RampDown r;
+  r.start(from, hold, v_max, a_max, dt, v0);
+  const double t_stop = hold;
+  EXPECT_NEAR(r.rest_point()[0], 0.01 + 0.5 * 0.02 * t_stop, 0.02 / 4096);  // T rounded up to a tick
+  std::vector<double> x{from[0] - v0[0] * dt, from[0]};  // moving at v0 before
+  Vec6 out{};
+  while (r.next(out)) {
+    x.push_back(out[0]);
+    if (out[0] != 0.0) EXPECT_NEAR(out[1] / out[0], -0.4, 1e-9) << "one straight line";
+    ASSERT_LT(x.size(), 200000u);
+  }
+  EXPECT_EQ(x.back(), 0.0);
+  const double a_stop = std::max(a_max, 0.02 / t_stop);
+  for (std::size_t i = 2; i < x.size(); ++i) {
+    EXPECT_LE(std::abs(x[i] - x[i - 1]) / dt, 0.02 * (1 + 1e-9)) << i;
+    EXPECT_LE(std::abs(x[i] - 2 * x[i - 1] + x[i - 2]) / (dt * dt), a_stop * (1 + 1e-3)) << i;
+  }
+}
+
+TEST(RampDown, TheStopNeverPassesAStrokeLimit) {
+  // 40 mm/s towards a 50 mm limit from 49 mm: the stop is shortened to end
+  // on the limit at the latest, and then ramps back.
+  const double dt = 1.0 / 4096.0;
+  RampDown r;
+  const Vec6 limit{0.05, 0.05, 0.05, 0.05, 0.05, 0.05};
+  r.start(Vec6{0.049, 0, 0, 0, 0, 0}, 0.25, 0.005, 0.05, dt, Vec6{0.04, 0, 0, 0, 0, 0}, limit);
+  Vec6 out{};
+  double top = 0.0;
+  while (r.next(out)) top = std::max(top, out[0]);
+  EXPECT_LE(top, 0.05);
+  EXPECT_GT(top, 0.0499);
+  EXPECT_EQ(out[0], 0.0);
+}
+
+TEST(RampDown, ShortDistancesEndAtRestWithoutAFinalStop) {
+  // Whatever the distance, the last tick lands on zero and the per-tick
+  // second difference (the acceleration the plant sees) stays within a_max.
+  const double dt = 1.0 / 4096.0, v_max = 0.005, a_max = 0.05;
+  for (double d : {0.0, 1e-9, 3.7e-7, 1.234e-5, 4.9e-4, 5e-4, 0.0131, 0.05}) {
+    RampDown r;
+    r.start(Vec6{d, -0.5 * d, 0, 0, 0, 0}, 0.0, v_max, a_max, dt);
+    std::vector<double> x{d, d};  // at rest before the ramp
+    Vec6 out{};
+    while (r.next(out)) {
+      x.push_back(out[0]);
+      ASSERT_LT(x.size(), 100000u);
+    }
+    EXPECT_EQ(x.back(), 0.0) << d;
+    x.push_back(0.0);  // at rest after the end
+    x.push_back(0.0);
+    for (std::size_t i = 2; i < x.size(); ++i) {
+      EXPECT_LE(std::abs(x[i] - x[i - 1]) / dt, v_max * (1 + 1e-9)) << d << " at " << i;
+      EXPECT_LE(std::abs(x[i] - 2 * x[i - 1] + x[i - 2]) / (dt * dt), a_max * (1 + 1e-6)) << d << " at " << i;
+    }
+  }
 }
 
 TEST(Limits, NeverPassesABreachOrNonFinite) {
