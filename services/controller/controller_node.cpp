@@ -159,6 +159,9 @@ class Controller {
       const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / t_.control_rate_hz));
       while (tick(true)) {
         if ((tick_ & 255) == 0) poll_commands();
+        // Lockstep ramps run faster than the status thread's period: say
+        // RAMP_DOWN (and why) before the ramp ends, as in realtime.
+        if (halted_.load(std::memory_order_relaxed) && !ramp_state_published_) on_status();
         // Held at rest: keep commanding the same position, at the control
         // rate rather than as fast as the machine goes.
         if (at_rest_on_path()) std::this_thread::sleep_for(period);

@@ -76,7 +76,9 @@ int run(const std::string& test, const std::string& topic_name, const std::strin
     marths_Restoring s{};
     s.site = t.site;
     s.test_hash = hash;
-    s.step = 1000000000ULL;  // ahead of any step: not skipped as a duplicate
+    // The test's last step: ahead of any step numsub waits for (not skipped
+    // as a duplicate), and still a plausible index for the supervisor.
+    s.step = static_cast<std::uint64_t>(std::floor(t.duration_s * t.sim_rate_hz));
     s.send_time_ns = now;
     s.r_meas[0] = value_bad ? v : 1.0;
     return publish(pp, topic::kRestoring, t.step_rate_hz(), 1024, t, s);

@@ -29,17 +29,31 @@ def ctl(out, command):
                           capture_output=True, text=True, timeout=60)
 
 
-def wait_for_step(out, run, step, timeout=60.0):
-    """Until the recorder's file or numsub's progress passes `step`: read from
-    the run's test.yaml appearing and then the wall clock as a coarse guard."""
+def wait_for_step(out, run, step, timeout=90.0):
+    """Until numsub has answered `step` (its progress in ServiceStatus, read
+    with `marths monitor --json`): the fault then comes mid-test, however
+    loaded the machine is."""
+    import json
     end = time.monotonic() + timeout
     while time.monotonic() < end and not os.path.exists(os.path.join(out, "test.yaml")):
         time.sleep(0.05)
-    # Lockstep on this machine runs at about 1x real time; a few seconds in
-    # is mid-test for a 5 s record. The assertions below check where it was.
-    time.sleep(step / 1024.0 + 1.5)
-    if run.poll() is not None:
-        raise AssertionError("the run ended before the fault: " + run.stdout.read())
+    mon = subprocess.Popen([lib.MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
+                            "--duration", str(int(timeout))], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                           text=True)
+    try:
+        for line in mon.stdout:
+            try:
+                progress = json.loads(line)["services"].get("numsub", {}).get("progress", 0)
+            except (ValueError, KeyError):
+                continue
+            if progress >= step:
+                return
+            if run.poll() is not None or time.monotonic() > end:
+                break
+    finally:
+        mon.terminate()
+        mon.wait()
+    raise AssertionError(f"numsub did not reach step {step}: the run ended or stalled")
 
 
 def commands(rec):
@@ -289,6 +303,15 @@ class Faults(unittest.TestCase):
                     self.assertIn(f"{h:016x}", ev[0]["message"])
                     self.assertIn(f"{h ^ 1:016x}", ev[0]["message"])
                 rec = lib.load_record(os.path.join(out, "record.mat"))
+                # The recorder keeps the injected sample too (tick 0, which no
+                # genuine command has, and a second DaqSample tick 0): leave it out.
+                if topic in ("ActuatorCommand", "DaqSample"):
+                    t = rec[topic]["tick"]
+                    keep = t != 0
+                    if topic == "DaqSample":
+                        keep[np.flatnonzero(t == 0)[0]] = True  # the plant's rest scan
+                    self.assertLessEqual(int((~keep).sum()), 1, "at most the injected sample")
+                    rec[topic] = {k: v[keep] if len(v) == len(t) else v for k, v in rec[topic].items()}
                 c = commands(rec)
                 self.assertTrue(np.isfinite(c).all())
                 # The plant never applied the injected command (tick 0): the
