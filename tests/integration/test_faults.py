@@ -70,16 +70,25 @@ def events(s, code=None):
 
 
 def assert_at_rest_smoothly(tc, rec, label):
-    """From the last Restoring on (the test no longer follows its targets):
-    a stop from the speed v0 of that moment over the ramp hold (0.25 s), then
-    the ramp to zero; per tick, velocity <= max(v0, ramp velocity) and
-    acceleration <= max(ramp acceleration, v0 / 0.25 s), ending at zero."""
+    """From the last Restoring on (the test no longer follows its targets),
+    or from the end of the hold at rest where a slow-down along the path came
+    first: a stop from the speed v0 of that moment over the ramp hold
+    (0.25 s), then the ramp to zero; per tick, velocity <= max(v0, ramp
+    velocity) and acceleration <= max(ramp acceleration, v0 / 0.25 s),
+    ending at zero."""
     c = commands(rec)
     ticks = rec["ActuatorCommand"]["tick"].astype(np.int64)
     last_restoring = int(rec["Restoring"]["step"][-1])
     tail = np.flatnonzero(ticks > TICKS * last_restoring + TICKS)
     tc.assertGreater(len(tail), 1000, f"{label}: no ramp after the last Restoring")
     start = tail[0] - 1
+    # After a slow-down along the path (hold, abort) the actuators come to
+    # rest on the path first (the slow-down's own bounds are the caller's to
+    # check): the stop and ramp start there, from v0 ~ 0.
+    d = np.abs(np.diff(c[start:], axis=0)).max(axis=1) / DT
+    rest = np.flatnonzero(d < 1e-6)
+    if len(rest):
+        start += int(rest[0]) + 1
     seg = c[start:]
     v0 = np.abs(c[start] - c[start - 1]).max() / DT
     v = np.abs(np.diff(seg, axis=0)).max() / DT
