@@ -391,6 +391,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
         lbcb ? f.array6("stroke_limit", {0.0508, 0.0508, 0.0254, 0.0254, 0.0254, 0.0254}, "length", 0.0, 10.0, true)
              : f.array6("stroke_limit", kTable1Pose, "pose", 0.0, 10.0, true);
     t.controller.pose_limit = f.array6("pose_limit", kTable1Pose, "pose", 0.0, 10.0, true);
+    t.controller.velocity_limit = f.number("velocity_limit", 0.5, "velocity", 0.0, 10.0, true);
     t.controller.ramp_hold_s = f.number("ramp_hold", 0.25, "time", 0.0, 60.0);
     // Units: the strokes' (m, or rad for rotations with plant.model axis).
     t.controller.ramp_velocity = f.number("ramp_velocity", 0.005, "velocity", 0.0, 1.0, true);

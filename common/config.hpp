@@ -70,6 +70,7 @@ struct TestDefinition {
     std::filesystem::path calibration;  // marths calibrate's file; empty: nominal geometry
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
     Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
+    double velocity_limit = 0.5;  // |d stroke_cmd / dt| beyond this trips it (m/s; rad/s for axis rotations)
     // After an interlock, an abort or a lost numsub: hold, then ramp to rest.
     double ramp_hold_s = 0.25;
     double ramp_velocity = 0.005;      // m/s, the farthest actuator

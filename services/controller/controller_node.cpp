@@ -44,7 +44,7 @@ namespace {
 
 enum class Stop {
   none, done, aborted, peer_lost, late_hold, pose_limit, stroke_limit, non_finite, fk_failed,
-  non_finite_input, foreign_sample
+  non_finite_input, foreign_sample, velocity_limit
 };
 
 static_assert(static_cast<int>(Phase::idle) == marths_PHASE_IDLE && static_cast<int>(Phase::armed) == marths_PHASE_ARMED &&
@@ -66,6 +66,7 @@ const char* describe(Stop s) {
     case Stop::fk_failed: return "forward kinematics failed";
     case Stop::non_finite_input: return "non-finite value in an input sample: interlock";
     case Stop::foreign_sample: return "sample of another test definition: interlock";
+    case Stop::velocity_limit: return "stroke command faster than its limit: interlock";
   }
   return "?";
 }
@@ -122,6 +123,11 @@ class Controller {
           "{}: rates.control ({:g} Hz) must be at least twice rates.simulation ({:g} Hz) in realtime "
           "mode: numsub needs one control tick to answer",
           t_.file.string(), t_.control_rate_hz, t_.sim_rate_hz));
+    }
+    if (t_.controller.ramp_velocity > t_.controller.velocity_limit) {
+      throw ConfigError(fmt::format("{}: controller.ramp_velocity ({:g} m/s) is above controller.velocity_limit "
+                                    "({:g} m/s): the ramp to rest would trip the limit",
+                                    t_.file.string(), t_.controller.ramp_velocity, t_.controller.velocity_limit));
     }
     command_.site = t_.site;
     command_.test_hash = t_.hash;
@@ -236,6 +242,13 @@ class Controller {
       case LimitCheck::non_finite: return halt(Stop::non_finite, index);
       case LimitCheck::stroke_limit: return halt(Stop::stroke_limit, index);
     }
+    for (int i = 0; i < 6; ++i) {
+      const double v = std::abs(strokes_[i] - command_.stroke_cmd[i]) * t_.control_rate_hz;
+      if (v > t_.controller.velocity_limit) {
+        h_velocity_ = v;
+        return halt(Stop::velocity_limit, i);
+      }
+    }
 
     // write.
     command_.tick = tick_;
@@ -274,9 +287,9 @@ class Controller {
     return true;
   }
 
-  // Stops the test: the actuators hold where they were last commanded, then
-  // ramp to rest (RampDown); the loop goes on until they are there. Real-time
-  // safe. The first reason is kept.
+  // Stops the test: the actuators stop from the speed of the last command
+  // (or, at a limit, hold it), then ramp to rest (RampDown); the loop goes on
+  // until they are there. Real-time safe. The first reason is kept.
   bool halt(Stop why, int index = -1) noexcept {
     if (!ramp_started_) {
       if (stop_ == Stop::none || stop_ == why) {
@@ -304,6 +317,7 @@ class Controller {
       // or on a command that could not be computed, a freeze: going on
       // would go on towards the limit.
       const bool freeze = why == Stop::pose_limit || why == Stop::stroke_limit || why == Stop::non_finite ||
+                          why == Stop::velocity_limit ||
                           command_.tick == 0;
       ramp_.start(from, t_.controller.ramp_hold_s, t_.controller.ramp_velocity, t_.controller.ramp_acceleration,
                   1.0 / t_.control_rate_hz, freeze ? Vec6{} : stroke_vel_, t_.controller.stroke_limit);
@@ -635,6 +649,10 @@ class Controller {
       reason = fmt::format("{}: actuator {} command {:.6g} m, limit {:.6g} m; holding the last command",
                            reason, stop_index_, h_strokes_[stop_index_], t_.controller.stroke_limit[stop_index_]);
       node_.event(marths_SEVERITY_FATAL, "interlock", reason, h_k_);
+    } else if (stop_ == Stop::velocity_limit) {
+      reason = fmt::format("{}: actuator {} would move at {:.6g} m/s, limit {:.6g} m/s; holding the last command",
+                           reason, stop_index_, h_velocity_, t_.controller.velocity_limit);
+      node_.event(marths_SEVERITY_FATAL, "interlock", reason, h_k_);
     } else if (stop_ == Stop::peer_lost) {
       const std::string who = std::string(lost_topic_) == "Target" ? "numsub" : "the plant";
       reason = lost_by_lease_
@@ -748,6 +766,7 @@ class Controller {
   marths_Restoring restoring_{};
 
   std::uint64_t k_ = 0, tick_ = 1;
+  double h_velocity_ = 0.0;
   double phase_ = 1.0;  // position in the interval, ticks (fractional while the rate changes)
   TimeRate rate_;
   MachineState machine_;  // owned by the loop thread once started

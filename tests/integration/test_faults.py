@@ -194,12 +194,15 @@ class Faults(unittest.TestCase):
         # Held at once: the controller followed every Target it had to its
         # end (lockstep: it then waits, commanding nothing, the plant still)
         # and from there stops and ramps; nothing past the last target.
+        # The killed writer's last Target may have reached the controller and
+        # not yet the recorder (its history died with it): one step either way.
         last_target = int(rec["Target"]["step"][-1])
         last_restoring = int(rec["Restoring"]["step"][-1])
-        self.assertIn(last_restoring, (last_target - 1, last_target), (last_restoring, last_target))
+        self.assertIn(last_restoring, (last_target - 1, last_target, last_target + 1), (last_restoring, last_target))
+        reached = max(last_target, last_restoring)
         ticks = rec["ActuatorCommand"]["tick"].astype(np.int64)
-        on_path = ticks[ticks <= TICKS * last_target]
-        self.assertEqual(int(on_path[-1]), TICKS * last_target, "the last target was reached")
+        on_path = ticks[ticks <= TICKS * reached]
+        self.assertEqual(int(on_path[-1]), TICKS * reached, "the last target was reached")
         assert_at_rest_smoothly(self, rec, "numsub killed")
         self.assertEqual(phases(rec)[-1], "aborted")
         # Every sample up to the fault is in the record.
@@ -285,6 +288,23 @@ class Faults(unittest.TestCase):
             self.assertTrue(lib.contiguous(rec[topic][index]), topic)
 
     def test_bad_samples_are_refused(self):
+        # First a command past the velocity limit (3 mm/s; the example moves
+        # at up to about 6 mm/s): an interlock naming actuator, value and
+        # limit, then the hold and the ramp, never the fast command.
+        out = lib.fresh_dir("faults_velocity_limit")
+        r = subprocess.run(lib.run_args(out, 92, "controller.velocity_limit=3 mm/s", "controller.ramp_velocity=2 mm/s",
+                                        duration=3), capture_output=True, text=True, timeout=150)
+        self.assertNotEqual(r.returncode, 0, r.stdout + r.stderr)
+        s = lib.summary(out)
+        ev = [e for e in events(s, "interlock") if e["source"] == "controller"]
+        self.assertTrue(ev, r.stdout)
+        self.assertIn("faster than its limit", ev[0]["message"])
+        self.assertIn("limit 0.003 m/s", ev[0]["message"])
+        rec = lib.load_record(os.path.join(out, "record.mat"))
+        v = np.abs(np.diff(commands(rec), axis=0)).max() / DT
+        self.assertLessEqual(v, 0.003, "no command faster than the limit was sent")
+        assert_at_rest_smoothly(self, rec, "velocity limit")
+
         self.assertTrue(os.path.exists(INJECT), INJECT)
         # (topic, bad, who refuses, Event code, interlock: the test stops)
         cases = [("Target", "nan", "controller", "non_finite", True),

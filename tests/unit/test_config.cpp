@@ -130,6 +130,32 @@ TEST(Config, BadValuesNameFieldAndValue) {
   EXPECT_NE(e.find("key.path=value"), std::string::npos) << e;
 }
 
+TEST(Config, NonFiniteAndWrongKindOfUnitNameFieldAndValue) {
+  std::string e = error_of(kExample, {"structure.stiffness=nan N/mm"});
+  EXPECT_NE(e.find("structure.stiffness"), std::string::npos) << e;
+  EXPECT_NE(e.find("not finite"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.stroke_limit=[50.8 mm, 50.8 mm, 25.4 mm, 25.4 mm, 25.4 mm, inf mm]"});
+  EXPECT_NE(e.find("controller.stroke_limit[5]"), std::string::npos) << e;
+  e = error_of(kExample, {"qos.lease=1 m"});
+  EXPECT_NE(e.find("qos.lease"), std::string::npos) << e;
+  EXPECT_NE(e.find("not a time unit"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.velocity_limit=5 mm"});
+  EXPECT_NE(e.find("not a velocity unit"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.ramp_velocity=-5 mm/s"});
+  EXPECT_NE(e.find("controller.ramp_velocity"), std::string::npos) << e;
+  EXPECT_NE(e.find("-0.005"), std::string::npos) << e;
+  e = error_of(kExample, {"structure.frequency=abc"});
+  EXPECT_NE(e.find("'abc' is not a number"), std::string::npos) << e;
+  e = error_of(kExample, {"test.domain_id=300"});
+  EXPECT_NE(e.find("300"), std::string::npos) << e;
+}
+
+TEST(Config, VelocityLimitInSi) {
+  const TestDefinition t = load_test(kExample, {"controller.velocity_limit=30 mm/s"});
+  EXPECT_DOUBLE_EQ(t.controller.velocity_limit, 0.03);
+  EXPECT_DOUBLE_EQ(load_test(kExample).controller.velocity_limit, 0.5);
+}
+
 TEST(Config, MalformedYamlGivesLine) {
   TempYaml y("test: {name: t1}\nrates: [1, 2\n");
   const std::string e = error_of(y.path());
