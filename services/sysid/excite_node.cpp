@@ -52,6 +52,7 @@ int run(Node& node) {
 
   marths_Target target{};
   target.site = t.site;
+  target.test_hash = t.hash;
   auto publish = [&](std::uint64_t k) {
     const Vec6& x = ex.x[k];
     const Vec6& v = ex.v[k];
@@ -75,10 +76,19 @@ int run(Node& node) {
   marths_Restoring rest{};
   while (status == 0) {
     bool got = false;
-    const std::int64_t waited_from = monotonic_ns();
+    std::int64_t waited_from = monotonic_ns();
     while (!got && status == 0) {
       while (restoring_reader.take(rest)) {
-        if (rest.site != t.site || rest.step < k) continue;
+        if (rest.site != t.site) continue;
+        if (rest.test_hash != t.hash) {
+          node.event(marths_SEVERITY_FATAL, "foreign_sample",
+                     fmt::format("Restoring({}) of definition {:016x}, this test is {:016x}: refused; stopping",
+                                 rest.step, rest.test_hash, t.hash),
+                     k);
+          status = 6;
+          break;
+        }
+        if (rest.step < k) continue;
         restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
         if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
         restoring_stats.latency.add(wall_ns() - rest.send_time_ns);
@@ -86,16 +96,17 @@ int run(Node& node) {
         break;
       }
       if (got) break;
-      if (node.abort_requested()) {
-        node.event(marths_SEVERITY_WARNING, "aborted", "TestControl ABORT received", k);
-        status = 3;
-        break;
-      }
+      // As numsub: the test ends when the controller says so (DONE,
+      // ABORTED); while it holds or ramps to rest it still needs targets
+      // and Restoring may be long in coming.
       marths_TestState ts;
       while (state_reader.take(ts)) {
-        if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_RAMP_DOWN) {
+        if (ts.test_hash != t.hash || ts.site != t.site) continue;
+        if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_DONE) {
           node.event(marths_SEVERITY_WARNING, "aborted", fmt::format("the controller stopped the test: {}", ts.reason), k);
           status = 3;
+        } else if (ts.phase == marths_PHASE_HELD || ts.phase == marths_PHASE_RAMP_DOWN) {
+          waited_from = monotonic_ns();
         }
       }
       if (status != 0) break;
