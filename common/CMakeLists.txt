@@ -7,6 +7,7 @@ marths_warnings(marths_lbcb)
 
 add_library(marths_common
   config.cpp
+  config_structure.cpp
   dds.cpp
   ground_motion.cpp
   metrics.cpp

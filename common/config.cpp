@@ -10,8 +10,13 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "common/config_fields.hpp"
+
 namespace marths {
 namespace {
+
+using config_detail::Fields;
+using config_detail::override_keys;
 
 struct Unit {
   const char* name;
@@ -49,163 +54,8 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-// Keys given with --set, so that an unknown one is reported as such.
-std::set<std::string>& override_keys() {
-  static thread_local std::set<std::string> keys;
-  return keys;
-}
-
-// The strict reader of one YAML mapping: remembers which keys were read so
-// that finish() can name the unknown ones.
-class Fields {
- public:
-  Fields(YAML::Node node, std::string path, const std::string& file)
-      : node_(std::move(node)), path_(std::move(path)), file_(file) {
-    // "section:" with nothing after it is an empty section.
-    if (node_ && !node_.IsMap() && !node_.IsNull()) fail(path_, "must be a mapping of keys to values", node_);
-  }
-
-  bool has(const std::string& key) const { return node_ && node_[key]; }
-
-  [[noreturn]] void fail(const std::string& field, const std::string& what,
-                         const YAML::Node& at = YAML::Node()) const {
-    std::string where = file_;
-    if (at && at.Mark().line >= 0) where += fmt::format(":{}", at.Mark().line + 1);
-    throw ConfigError(fmt::format("{}: {}: {}", where, field, what));
-  }
-
-  std::string field(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-
-  YAML::Node raw(const std::string& key) {
-    used_.insert(key);
-    // Const lookup: a non-const operator[] would insert the missing key.
-    const YAML::Node& n = node_;
-    if (!n || !n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
-    return n[key];
-  }
-
-  Fields sub(const std::string& key) { return Fields(raw(key), field(key), file_); }
-
-  double quantity(const YAML::Node& n, const std::string& dimension, const std::string& f) const {
-    if (!n.IsScalar()) fail(f, "must be a number or a quantity such as '1 Hz'", n);
-    try {
-      return parse_quantity(n.as<std::string>(), dimension, f);
-    } catch (const ConfigError& e) {
-      fail(f, e.what(), n);
-    }
-  }
-
-  double number(const std::string& key, double def, const std::string& dimension, double lo,
-                double hi, bool lo_open = false) {
-    const YAML::Node n = raw(key);
-    if (!n) return def;
-    const double v = quantity(n, dimension, field(key));
-    check_range(v, lo, hi, lo_open, field(key), n);
-    return v;
-  }
-
-  // A scalar applies to all six; a list must have exactly six entries.
-  Array6 array6(const std::string& key, const Array6& def, const std::string& dimension,
-                double lo, double hi, bool lo_open = false) {
-    const YAML::Node n = raw(key);
-    if (!n) return def;
-    Array6 out{};
-    if (n.IsScalar()) {
-      if (entry_dimension(dimension, 0) != entry_dimension(dimension, 5)) {
-        fail(field(key), "mixes translations and rotations: give a list of 6 (x y z rx ry rz)", n);
-      }
-      const double v = quantity(n, entry_dimension(dimension, 0), field(key));
-      check_range(v, lo, hi, lo_open, field(key), n);
-      out.fill(v);
-      return out;
-    }
-    if (!n.IsSequence() || n.size() != 6) {
-      fail(field(key), fmt::format("must be one value or a list of 6 (x y z rx ry rz), got {}",
-                                   n.IsSequence() ? std::to_string(n.size()) + " values" : "a mapping"),
-           n);
-    }
-    for (std::size_t i = 0; i < 6; ++i) {
-      const std::string f = fmt::format("{}[{}]", field(key), i);
-      out[i] = quantity(n[i], entry_dimension(dimension, i), f);
-      check_range(out[i], lo, hi, lo_open, f, n[i]);
-    }
-    return out;
-  }
-
-  long long integer(const std::string& key, long long def, long long lo, long long hi) {
-    const YAML::Node n = raw(key);
-    if (!n) return def;
-    const std::string s = n.IsScalar() ? n.as<std::string>() : std::string();
-    long long v = 0;
-    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size()) {
-      fail(field(key), fmt::format("'{}' is not an integer", s), n);
-    }
-    if (v < lo || v > hi) fail(field(key), fmt::format("{} is outside [{}, {}]", v, lo, hi), n);
-    return v;
-  }
-
-  std::string text(const std::string& key, const std::string& def,
-                   const std::vector<std::string>& allowed = {}) {
-    const YAML::Node n = raw(key);
-    if (!n) return def;
-    if (!n.IsScalar()) fail(field(key), "must be a string", n);
-    const std::string v = n.as<std::string>();
-    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
-      fail(field(key), fmt::format("'{}' is not one of: {}", v, fmt::join(allowed, ", ")), n);
-    }
-    return v;
-  }
-
-  bool boolean(const std::string& key, bool def) {
-    const YAML::Node n = raw(key);
-    if (!n) return def;
-    try {
-      return n.as<bool>();
-    } catch (const YAML::Exception&) {
-      fail(field(key), fmt::format("'{}' is not true or false", n.as<std::string>()), n);
-    }
-  }
-
-  // "pose" and "wrench" are six entries of two kinds: x y z then rx ry rz.
-  static std::string entry_dimension(const std::string& dimension, std::size_t i) {
-    if (dimension == "pose") return i < 3 ? "length" : "angle";
-    if (dimension == "wrench") return i < 3 ? "force" : "moment";
-    if (dimension == "stiffness6") return i < 3 ? "stiffness" : "rot_stiffness";
-    if (dimension == "mass6") return i < 3 ? "mass" : "inertia";
-    if (dimension == "damping6") return i < 3 ? "damping" : "rot_damping";
-    return dimension;
-  }
-
-  // Every key present must have been read.
-  void finish() const {
-    if (!node_ || !node_.IsMap()) return;
-    for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
-      if (!used_.count(key)) {
-        const bool from_set = override_keys().count(field(key)) > 0;
-        fail(field(key),
-             fmt::format("unknown key{} (known here: {})", from_set ? ", given with --set" : "",
-                         fmt::join(used_, ", ")),
-             from_set ? YAML::Node() : kv.first);
-      }
-    }
-  }
-
- private:
-  void check_range(double v, double lo, double hi, bool lo_open, const std::string& f,
-                   const YAML::Node& n) const {
-    if (!std::isfinite(v)) fail(f, fmt::format("{} is not finite", v), n);
-    if ((lo_open ? v <= lo : v < lo) || v > hi) {
-      fail(f, fmt::format("{:g} is outside {}{:g}, {:g}] (SI units)", v, lo_open ? "(" : "[", lo, hi), n);
-    }
-  }
-
-  YAML::Node node_;
-  std::string path_;
-  std::string file_;
-  std::set<std::string> used_;
-};
+// Fields and override_keys() live in common/config_fields.hpp (shared with the
+// structure and ground-motion readers in config_structure.cpp).
 
 void apply_override(YAML::Node root, const std::string& assignment) {
   const auto eq = assignment.find('=');
@@ -237,16 +87,6 @@ void apply_override(YAML::Node root, const std::string& assignment) {
   }
   chain.back()[parts.back()] = parsed;
   override_keys().insert(key);
-}
-
-int parse_direction(Fields& f, const std::string& key) {
-  const YAML::Node n = f.raw(key);
-  if (!n) return 0;
-  const std::string v = n.IsScalar() ? n.as<std::string>() : "";
-  if (v == "x" || v == "0") return 0;
-  if (v == "y" || v == "1") return 1;
-  if (v == "z" || v == "2") return 2;
-  f.fail(f.field(key), fmt::format("'{}' is not a direction (x, y or z)", v), n);
 }
 
 // Paper Table 1: x +-50.8 mm, y and z +-25.4 mm, rotations +-16/12/12 deg.
@@ -345,28 +185,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     }
     f.finish();
   }
-  {
-    Fields f = top.sub("ground_motion");
-    const std::string gm = f.text("file", "");
-    if (gm.empty()) f.fail(f.field("file"), "is required (a PEER AT2 or csv record)");
-    std::filesystem::path p(gm);
-    t.ground_motion.file = p.is_absolute() ? p : (base / p).lexically_normal();
-    if (!std::filesystem::exists(t.ground_motion.file)) {
-      f.fail(f.field("file"), fmt::format("'{}' does not exist", t.ground_motion.file.string()), f.raw("file"));
-    }
-    t.ground_motion.scale = f.number("scale", 1.0, "ratio", -100.0, 100.0);
-    t.ground_motion.direction = parse_direction(f, "direction");
-    f.finish();
-  }
-  {
-    Fields f = top.sub("structure");
-    t.structure.type = f.text("type", "sdof", {"sdof"});
-    t.structure.frequency_hz = f.number("frequency", 1.0, "frequency", 0.0, 1000.0, true);
-    t.structure.damping_ratio = f.number("damping_ratio", 0.05, "ratio", 0.0, 0.99);
-    t.structure.stiffness = f.number("stiffness", 19902.6, "stiffness", 0.0, 1e12, true);
-    t.structure.physical_stiffness = f.number("physical_stiffness", t.structure.stiffness, "stiffness", 0.0, 1e12);
-    f.finish();
-  }
+  // structure, ground_motion: common/config_structure.cpp.
+  config_detail::parse_ground_motion(top, t, base);
+  config_detail::parse_structure(top, t, base);
   // The plant model decides what the six strokes are; read it first.
   const std::string model = [&] {
     const YAML::Node& r = root;
@@ -493,13 +314,19 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
 
   // File paths are stored absolute so that the canonical form, and with it
   // the hash, does not depend on the working directory.
-  root["ground_motion"]["file"] = t.ground_motion.file.string();
+  config_detail::store_resolved_paths(root, t);
   if (lbcb) root["plant"]["lbcb"]["pins"] = t.plant.lbcb.pins.string();
   if (!t.controller.calibration.empty()) root["controller"]["calibration"] = t.controller.calibration.string();
   YAML::Emitter out;
   out << root;
   t.canonical_yaml = out.c_str();
-  t.hash = fnv1a(t.canonical_yaml);
+  // test.site names which interface a service serves, not the test: the
+  // services of every site (started with --set test.site=N) must agree.
+  YAML::Node hashed = YAML::Clone(root);
+  if (hashed["test"] && hashed["test"].IsMap()) hashed["test"].remove("site");
+  YAML::Emitter hout;
+  hout << hashed;
+  t.hash = fnv1a(hout.c_str());
   return t;
 }
 

@@ -55,14 +55,72 @@ struct TestDefinition {
     std::filesystem::path file;  // absolute
     double scale = 1.0;
     int direction = 0;           // 0 x, 1 y, 2 z
-  } ground_motion;
+  } ground_motion;               // the first component (the only one in the single form)
+  // Every component, one per direction (1 to 3), in the order x, y, z.
+  std::vector<GroundMotionDef> ground_motions;
 
   struct Structure {
+    // sdof: the paper's example. shear_building, frame2d, frame3d,
+    // matrix_market: a general model integrated by services/numsub.
     std::string type = "sdof";
+    // type sdof
     double frequency_hz = 1.0;
     double damping_ratio = 0.05;
     double stiffness = 0.0;           // numerical column, N/m
     double physical_stiffness = 0.0;  // nominal physical column, N/m
+
+    int dofs = 0;                     // model size (all types but sdof: 1)
+    // shear_building: one lateral DOF per floor (0 = first) along `direction`.
+    std::vector<double> masses;           // kg
+    std::vector<double> story_stiffness;  // N/m, story below floor i
+    int direction = 0;
+    // frame2d (x-z plane) and frame3d: regular moment frames.
+    struct Frame {
+      int bays = 1, bays_y = 1, stories = 1;
+      double bay_width = 6.0, bay_width_y = 6.0, story_height = 3.5;  // m
+      double E = 2.0e11, G = 7.7e10;           // Pa
+      double A_col = 1.0e-2, I_col = 1.0e-4;   // m^2, m^4 (frame3d: both bending axes)
+      double A_beam = 8.0e-3, I_beam = 2.0e-4;
+      double J_col = 2.0e-4, J_beam = 1.0e-5;  // frame3d torsion constants, m^4
+      double rho_A = 80.0;                     // kg/m
+      double floor_mass = 2.0e4;               // kg per floor
+    } frame;
+    // matrix_market: M, K (and optionally C) files, absolute.
+    std::filesystem::path mass_file, stiffness_file, damping_file;
+    // Ground influence per direction (x, y, z): empty (none) or one entry per DOF.
+    std::array<std::vector<double>, 3> influence;
+
+    struct Damping {
+      std::string type = "none";          // none | rayleigh | modal
+      // rayleigh: the two anchor frequencies, from `frequencies` or `modes`.
+      std::array<double, 2> frequencies_hz{0.0, 0.0};
+      std::array<int, 2> modes{0, 0};     // 1-based mode numbers; 0: frequencies given
+      std::vector<double> ratios;         // rayleigh: 2; modal: 1 (all modes) or one per mode
+    } damping;
+
+    struct Element {
+      std::string type;                   // bilinear | bouc_wen
+      int i = 0, j = -1;                  // model DOFs; j < 0: to the ground
+      double k0 = 0.0, fy = 0.0, alpha = 0.0;             // bilinear and bouc_wen
+      double A = 1.0, beta = 0.0, gamma = 0.0, n = 1.0;   // bouc_wen
+    };
+    std::vector<Element> elements;
+
+    struct Integrator {
+      std::string method = "erk4";        // erk4 | sdirk2 | esdirk3
+      std::string linear_solver = "klu";  // dense | klu | schur (implicit methods)
+      int newton_iterations = 3;
+    } integrator;
+
+    // One experimental interface per site: x_cart = T u(dofs).
+    struct Interface {
+      int site = 0;
+      std::vector<int> dofs;              // model DOFs, 0-based
+      std::vector<double> T;              // 6 x dofs.size(), row-major
+    };
+    std::vector<Interface> interfaces;    // type sdof: one, at test.site
+    // The interface this service serves (index into interfaces), by test.site.
+    const Interface* interface_of_site(int site) const;
   } structure;
 
   struct Controller {

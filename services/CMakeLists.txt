@@ -2,7 +2,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # Pure models: math only, no DDS, each tested alone.
 add_library(marths_numsub_model numsub/numsub_model.cpp numsub/structure_models.cpp
-  numsub/nonlinear_elements.cpp numsub/integrators.cpp)
+  numsub/nonlinear_elements.cpp numsub/integrators.cpp numsub/structure_config.cpp)
 target_include_directories(marths_numsub_model PUBLIC ${PROJECT_SOURCE_DIR})
 # KLU comes with SuiteSparse (libsuitesparse-dev), a dependency of libsundials-dev.
 find_library(KLU_LIBRARY klu REQUIRED)
@@ -11,6 +11,7 @@ target_include_directories(marths_numsub_model SYSTEM PUBLIC ${KLU_INCLUDE_DIR})
 target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_shared SUNDIALS::cvode_shared
   SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolklu_shared SUNDIALS::sunmatrixsparse_shared
   SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared ${KLU_LIBRARY})
+target_link_libraries(marths_numsub_model PRIVATE fmt::fmt)
 marths_warnings(marths_numsub_model)
 
 add_library(marths_plant_model plant/plant_model.cpp plant/lbcb_plant.cpp)

@@ -93,3 +93,9 @@ endif()
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
+
+# The general numerical substructure over real DDS (domains 70-74).
+marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
+add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)
+marths_test(test_config_structure unit unit/test_config_structure.cpp)
+target_link_libraries(test_config_structure PRIVATE marths_common)

@@ -372,6 +372,7 @@ class Controller {
   void publish_state(marths_TestPhase phase, const std::string& reason) {
     marths_TestState s{};
     copy_bounded(s.test, t_.name);
+    s.site = t_.site;
     s.phase = phase;
     s.step = k_;
     s.test_hash = t_.hash;

@@ -98,9 +98,12 @@ int run(const RunOptions& o) {
   std::vector<marths_Event> events;
   auto drain = [&] {
     marths_Target tg;
-    while (target_reader.take(tg)) rec.add_target(tg);
+    // The summary is of this run's site; other sites' services record their own.
+    while (target_reader.take(tg))
+      if (tg.site == t.site) rec.add_target(tg);
     marths_Restoring rs;
-    while (restoring_reader.take(rs)) rec.add_restoring(rs);
+    while (restoring_reader.take(rs))
+      if (rs.site == t.site) rec.add_restoring(rs);
     marths_ServiceStatus st;
     while (status_reader.take(st)) status[st.service] = st;
     marths_Event ev;

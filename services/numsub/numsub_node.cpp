@@ -5,6 +5,9 @@
 // clock sets the pace and late targets are the controller's to handle.
 #include <atomic>
 #include <cmath>
+#include <memory>
+#include <span>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -13,15 +16,10 @@
 #include "common/ground_motion.hpp"
 #include "common/node.hpp"
 #include "services/numsub/numsub_model.hpp"
+#include "services/numsub/structure_config.hpp"
 
 namespace marths::numsub {
 namespace {
-
-std::array<double, 3> ground(const GroundMotion& gm, int direction, double t) {
-  std::array<double, 3> ag{0.0, 0.0, 0.0};
-  ag[direction] = gm.at(t);
-  return ag;
-}
 
 bool all_finite(const double (&v)[6]) {
   for (double x : v)
@@ -29,20 +27,94 @@ bool all_finite(const double (&v)[6]) {
   return true;
 }
 
+// The two model families behind one face: the paper's SDOF (numsub_model)
+// and the general structure (integrators.hpp), each with its interfaces.
+class Model {
+ public:
+  virtual ~Model() = default;
+  virtual std::size_t interfaces() const = 0;
+  // Cartesian x, v, a of interface i at the current state.
+  virtual void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) = 0;
+  // false: the step did not converge (the state is left at its start).
+  virtual bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) = 0;
+  virtual std::string failure() const { return {}; }
+};
+
+class SdofModel final : public Model {
+ public:
+  SdofModel(const LinearModel& m, double dt) : integ_(m, dt) {}
+  std::size_t interfaces() const override { return 1; }
+  void boundary(std::size_t, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
+    integ_.boundary(ag, r_e[0], x, v, a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    integ_.step(ag0, ag1, r_e[0]);
+    return true;
+  }
+
+ private:
+  Integrator integ_;
+};
+
+class GeneralModel final : public Model {
+ public:
+  GeneralModel(const ModelFromDefinition& m, double dt) : integ_(m.structure, m.elements, dt, m.options) {}
+  std::size_t interfaces() const override { return integ_interfaces_; }
+  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
+    integ_.boundary(i, ag, r_e, x, v, a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    return integ_.step(ag0, ag1, r_e) == StepStatus::ok;
+  }
+  std::string failure() const override { return integ_.last_error(); }
+  void set_interfaces(std::size_t n) { integ_interfaces_ = n; }
+
+ private:
+  StructuralIntegrator integ_;
+  std::size_t integ_interfaces_ = 0;
+};
+
 int run(Node& node) {
   const TestDefinition& t = node.test();
-  const GroundMotion gm = load_ground_motion(t.ground_motion.file, t.ground_motion.scale);
+  std::vector<GroundMotion> records;
+  double duration = t.duration_s;
+  for (const auto& g : t.ground_motions) {
+    records.push_back(load_ground_motion(g.file, g.scale));
+    // Several components: the test ends with the shortest record.
+    duration = duration > 0.0 ? std::min(duration, records.back().duration()) : records.back().duration();
+  }
+  auto ground = [&](double tk) {
+    Vec3 ag{0.0, 0.0, 0.0};
+    for (std::size_t c = 0; c < records.size(); ++c)
+      ag[static_cast<std::size_t>(t.ground_motions[c].direction)] = records[c].at(tk);
+    return ag;
+  };
   const auto& s = t.structure;
-  const LinearModel model = make_sdof(s.stiffness, s.physical_stiffness, s.frequency_hz,
-                                      s.damping_ratio, t.ground_motion.direction);
   const double dt = 1.0 / t.sim_rate_hz;
-  const double duration = t.duration_s > 0.0 ? std::min(t.duration_s, gm.duration()) : gm.duration();
   const auto n_steps = static_cast<std::uint64_t>(std::floor(duration / dt + 1e-9));
-  Integrator integ(model, dt);
-  node.log(fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m; {} steps of {:.6f} s; "
-                       "ground motion {} x {:g}, {} points at {:g} s",
-                       model.M(0, 0), model.C(0, 0), model.K(0, 0), n_steps, dt,
-                       gm.source, t.ground_motion.scale, gm.accel.size(), gm.dt));
+  std::unique_ptr<Model> model;
+  std::vector<int> sites;
+  if (s.type == "sdof") {
+    const LinearModel m = make_sdof(s.stiffness, s.physical_stiffness, s.frequency_hz, s.damping_ratio,
+                                    t.ground_motion.direction);
+    model = std::make_unique<SdofModel>(m, dt);
+    sites = {t.site};
+    node.log(fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m", m.M(0, 0), m.C(0, 0), m.K(0, 0)));
+  } else {
+    const ModelFromDefinition m = model_from_definition(t);
+    auto g = std::make_unique<GeneralModel>(m, dt);
+    g->set_interfaces(m.sites.size());
+    model = std::move(g);
+    sites = m.sites;
+    node.log(m.description);
+  }
+  for (std::size_t c = 0; c < records.size(); ++c) {
+    node.log(fmt::format("ground motion {} x {:g} in {}, {} points at {:g} s", records[c].source,
+                         t.ground_motions[c].scale, "xyz"[t.ground_motions[c].direction], records[c].accel.size(),
+                         records[c].dt));
+  }
+  node.log(fmt::format("{} steps of {:.6f} s; serving site(s) {}", n_steps, dt, fmt::join(sites, ", ")));
+  const std::size_t n_if = sites.size();
 
   EndpointStats target_stats, restoring_stats;
   dds::Writer<marths_Target> target_writer(node.participant(), node.target_topic,
@@ -76,23 +148,33 @@ int run(Node& node) {
   }
 
   marths_Target target{};
-  target.site = t.site;
   marths_Restoring rest{};
-  Vec6 r_e{};
+  std::vector<Vec6> r_e(n_if, Vec6{});
+  std::vector<char> got(n_if, 0);
+  auto site_index = [&](int site) {
+    for (std::size_t i = 0; i < n_if; ++i)
+      if (sites[i] == site) return static_cast<long>(i);
+    return -1L;
+  };
+  // One Target instance (key: site) per interface, all for the same step.
   auto publish = [&](std::uint64_t k) {
     const double tk = static_cast<double>(k) * dt;
-    Vec6 x, v, a;
-    integ.boundary(ground(gm, t.ground_motion.direction, tk), r_e, x, v, a);
-    target.step = k;
-    target.last_step = n_steps;
-    target.t = tk;
-    for (int i = 0; i < 6; ++i) {
-      target.x[i] = x[i];
-      target.v[i] = v[i];
-      target.a[i] = a[i];
+    const Vec3 ag = ground(tk);
+    for (std::size_t i = 0; i < n_if; ++i) {
+      Vec6 x, v, a;
+      model->boundary(i, ag, r_e, x, v, a);
+      target.site = sites[i];
+      target.step = k;
+      target.last_step = n_steps;
+      target.t = tk;
+      for (int c = 0; c < 6; ++c) {
+        target.x[c] = x[c];
+        target.v[c] = v[c];
+        target.a[c] = a[c];
+      }
+      target.send_time_ns = wall_ns();
+      if (target_writer.write(target)) target_stats.samples.fetch_add(1, std::memory_order_relaxed);
     }
-    target.send_time_ns = wall_ns();
-    if (target_writer.write(target)) target_stats.samples.fetch_add(1, std::memory_order_relaxed);
   };
 
   if (node.mode() == Mode::realtime) {
@@ -107,20 +189,30 @@ int run(Node& node) {
   std::uint64_t k = 0;
   int status = 0;
   while (true) {
-    // Wait for Restoring(k); older ones (duplicates) are skipped.
-    bool got = false;
+    // Wait for Restoring(k) of every site; older ones (duplicates) are skipped.
+    std::fill(got.begin(), got.end(), 0);
+    std::size_t n_got = 0;
     std::int64_t waited_from = monotonic_ns();
-    while (!got) {
-      while (restoring_reader.take(rest)) {
-        if (rest.site != t.site) continue;
-        if (rest.step < k) continue;
+    while (n_got < n_if) {
+      while (n_got < n_if && restoring_reader.take(rest)) {
+        const long i = site_index(rest.site);
+        if (i < 0 || rest.step < k || got[static_cast<std::size_t>(i)]) continue;
         restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
         if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
         restoring_stats.latency.add(wall_ns() - rest.send_time_ns);
-        got = true;
-        break;
+        if (!all_finite(rest.r_meas) || !all_finite(rest.x_meas)) {
+          node.event(marths_SEVERITY_ERROR, "non_finite",
+                     fmt::format("Restoring({}) of site {} has a non-finite value; stopping before integrating it", k,
+                                 rest.site),
+                     k);
+          status = 5;
+          break;
+        }
+        for (int c = 0; c < 6; ++c) r_e[static_cast<std::size_t>(i)][c] = rest.r_meas[c];
+        got[static_cast<std::size_t>(i)] = 1;
+        ++n_got;
       }
-      if (got) break;
+      if (status != 0 || n_got == n_if) break;
       if (node.abort_requested()) {
         node.event(marths_SEVERITY_WARNING, "aborted", "TestControl ABORT received", k);
         status = 3;
@@ -129,15 +221,19 @@ int run(Node& node) {
       marths_TestState ts;
       while (state_reader.take(ts)) {
         if (ts.phase == marths_PHASE_ABORTED || ts.phase == marths_PHASE_RAMP_DOWN) {
-          node.event(marths_SEVERITY_WARNING, "aborted", fmt::format("the controller stopped the test: {}", ts.reason), k);
+          node.event(marths_SEVERITY_WARNING, "aborted",
+                     fmt::format("a controller stopped the test: {}", ts.reason), k);
           status = 3;
         }
       }
       if (status != 0) break;
       if (monotonic_ns() - waited_from > timeout) {
+        std::vector<int> missing;
+        for (std::size_t i = 0; i < n_if; ++i)
+          if (!got[i]) missing.push_back(sites[i]);
         node.event(marths_SEVERITY_ERROR, "peer_lost",
-                   fmt::format("no Restoring for step {} within {:g} s: controller gone?", k,
-                               t.qos.step_timeout_s),
+                   fmt::format("no Restoring for step {} from site(s) {} within {:g} s: controller gone?", k,
+                               fmt::join(missing, ", "), t.qos.step_timeout_s),
                    k);
         status = 4;
         break;
@@ -145,19 +241,20 @@ int run(Node& node) {
       ws.wait(DDS_MSECS(100));
     }
     if (status != 0) break;
-    if (!all_finite(rest.r_meas) || !all_finite(rest.x_meas)) {
-      node.event(marths_SEVERITY_ERROR, "non_finite",
-                 fmt::format("Restoring({}) has a non-finite value; stopping before integrating it", k), k);
-      status = 5;
-      break;
-    }
-    for (int i = 0; i < 6; ++i) r_e[i] = rest.r_meas[i];
     node.set_progress(k + 1, n_steps + 1);
     if (k == n_steps) break;
     const double tk = static_cast<double>(k) * dt;
     const std::int64_t t0 = monotonic_ns();
-    integ.step(ground(gm, t.ground_motion.direction, tk), ground(gm, t.ground_motion.direction, tk + dt), r_e);
+    const bool converged = model->step(ground(tk), ground(tk + dt), r_e);
     const std::int64_t spent = monotonic_ns() - t0;
+    if (!converged) {
+      node.event(marths_SEVERITY_ERROR, "not_converged",
+                 fmt::format("step {} did not converge within {} Newton iterations: {}", k,
+                             s.integrator.newton_iterations, model->failure()),
+                 k);
+      status = 6;
+      break;
+    }
     step_time.add(spent);
     if (spent > budget_ns) over_budget.fetch_add(1, std::memory_order_relaxed);
     ++k;
@@ -175,7 +272,10 @@ int run(Node& node) {
                k);
   }
   node.finish(status == 0 ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&target_writer});
-  target_writer.unregister(target);
+  for (int site : sites) {
+    target.site = site;
+    target_writer.unregister(target);
+  }
   return status;
 }
 

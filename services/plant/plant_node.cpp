@@ -211,6 +211,7 @@ class PlantNode {
   bool finished() noexcept {
     marths_TestState s;
     while (state_reader_.take(s)) {
+      if (s.site != t_.site) continue;  // another interface's controller
       if (s.phase == marths_PHASE_DONE || s.phase == marths_PHASE_ABORTED) done_phase_ = s.phase;
     }
     // Not on TestControl ABORT: the controller may still be ramping the
