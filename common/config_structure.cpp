@@ -375,7 +375,7 @@ void store_resolved_paths(YAML::Node root, const TestDefinition& t) {
 void parse_structure(Fields& top, TestDefinition& t, const std::filesystem::path& base) {
   Fields f = top.sub("structure");
   Structure& s = t.structure;
-  s.type = f.text("type", "sdof", {"sdof", "shear_building", "frame2d", "matrix_market"});
+  s.type = f.text("type", "sdof", {"sdof", "shear_building", "frame2d", "frame3d", "matrix_market"});
   if (s.type == "sdof") {
     s.frequency_hz = f.number("frequency", 1.0, "frequency", 0.0, 1000.0, true);
     s.damping_ratio = f.number("damping_ratio", 0.05, "ratio", 0.0, 0.99);
@@ -413,8 +413,8 @@ void parse_structure(Fields& top, TestDefinition& t, const std::filesystem::path
     s.direction = parse_direction(f, "direction");
     s.dofs = static_cast<int>(n);
     s.influence[static_cast<std::size_t>(s.direction)].assign(n, 1.0);
-  } else if (s.type == "frame2d") {
-    parse_frame(f, s, false);
+  } else if (s.type == "frame2d" || s.type == "frame3d") {
+    parse_frame(f, s, s.type == "frame3d");
   } else {
     s.mass_file = existing_file(f, "mass", base, "Matrix Market file of M", true);
     s.stiffness_file = existing_file(f, "stiffness", base, "Matrix Market file of K", true);
@@ -445,7 +445,8 @@ void parse_structure(Fields& top, TestDefinition& t, const std::filesystem::path
   }
   for (const auto& gm : t.ground_motions) {
     // A 2D frame lies in the x-z plane; the generators build their own iota.
-    const bool excited = s.type == "frame2d" ? gm.direction != 1
+    const bool excited = s.type == "frame3d"   ? true
+                         : s.type == "frame2d" ? gm.direction != 1
                                              : !s.influence[static_cast<std::size_t>(gm.direction)].empty();
     if (!excited) {
       top.fail(fmt::format("ground_motion.{}", kDirection[gm.direction]),

@@ -82,7 +82,7 @@ endif()
 
 # The numerical substructure at scale: models, elements, integrators.
 marths_test(test_numsub_structure unit unit/test_numsub_structure.cpp)
-target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model)
+target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model marths_common)
 marths_test(test_numsub_integrators unit unit/test_numsub_integrators.cpp)
 target_link_libraries(test_numsub_integrators PRIVATE marths_numsub_model marths_common)
 if(benchmark_FOUND)

@@ -24,6 +24,26 @@ Structure base_structure(const TestDefinition::Structure& s) {
     f.floor_mass = s.frame.floor_mass;
     return make_frame2d(f);
   }
+  if (s.type == "frame3d") {
+    Frame3dSpec f;
+    f.bays = s.frame.bays;
+    f.bays_y = s.frame.bays_y;
+    f.stories = s.frame.stories;
+    f.bay_width = s.frame.bay_width;
+    f.bay_width_y = s.frame.bay_width_y;
+    f.story_height = s.frame.story_height;
+    f.E = s.frame.E;
+    f.G = s.frame.G;
+    f.A_col = s.frame.A_col;
+    f.I_col = s.frame.I_col;
+    f.J_col = s.frame.J_col;
+    f.A_beam = s.frame.A_beam;
+    f.I_beam = s.frame.I_beam;
+    f.J_beam = s.frame.J_beam;
+    f.rho_A = s.frame.rho_A;
+    f.floor_mass = s.frame.floor_mass;
+    return make_frame3d(f);
+  }
   if (s.type == "matrix_market") {
     Structure m;
     m.M = read_matrix_market(s.mass_file.string());

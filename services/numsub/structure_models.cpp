@@ -312,6 +312,114 @@ Structure make_frame2d(const Frame2dSpec& p) {
   return s;
 }
 
+Eigen::Index frame3d_dof(const Frame3dSpec& spec, int story, int cx, int cy, int local) {
+  const Eigen::Index per_floor = static_cast<Eigen::Index>(spec.bays + 1) * (spec.bays_y + 1);
+  return 6 * ((story - 1) * per_floor + static_cast<Eigen::Index>(cy) * (spec.bays + 1) + cx) + local;
+}
+
+Structure make_frame3d(const Frame3dSpec& p) {
+  const char* w = "make_frame3d";
+  if (p.bays < 1) throw std::invalid_argument("make_frame3d: bays = " + std::to_string(p.bays));
+  if (p.bays_y < 1) throw std::invalid_argument("make_frame3d: bays_y = " + std::to_string(p.bays_y));
+  if (p.stories < 1) throw std::invalid_argument("make_frame3d: stories = " + std::to_string(p.stories));
+  require_positive(w, "bay_width", p.bay_width);
+  require_positive(w, "bay_width_y", p.bay_width_y);
+  require_positive(w, "story_height", p.story_height);
+  require_positive(w, "E", p.E);
+  require_positive(w, "G", p.G);
+  require_positive(w, "A_col", p.A_col);
+  require_positive(w, "I_col", p.I_col);
+  require_positive(w, "J_col", p.J_col);
+  require_positive(w, "A_beam", p.A_beam);
+  require_positive(w, "I_beam", p.I_beam);
+  require_positive(w, "J_beam", p.J_beam);
+  require_positive(w, "rho_A", p.rho_A);
+  if (!(std::isfinite(p.floor_mass) && p.floor_mass >= 0.0)) {
+    throw std::invalid_argument("make_frame3d: floor_mass = " + num(p.floor_mass) + ", must be non-negative");
+  }
+  const Eigen::Index nodes_per_floor = static_cast<Eigen::Index>(p.bays + 1) * (p.bays_y + 1);
+  const Eigen::Index n = 6 * static_cast<Eigen::Index>(p.stories) * nodes_per_floor;
+  std::vector<Eigen::Triplet<double>> tk, tm;
+  tk.reserve(static_cast<std::size_t>(n) * 72);
+  // Element a -> b (dof bases, -1: fixed base); lambda's rows are the local
+  // axes (x along the member) in global coordinates, right-handed.
+  auto element = [&](Eigen::Index a, Eigen::Index b, double L, const Eigen::Matrix3d& lambda, double A, double I,
+                     double J) {
+    Eigen::Matrix<double, 12, 12> kl = Eigen::Matrix<double, 12, 12>::Zero();
+    const double EA = p.E * A / L, GJ = p.G * J / L;
+    kl(0, 0) = kl(6, 6) = EA;
+    kl(0, 6) = kl(6, 0) = -EA;
+    kl(3, 3) = kl(9, 9) = GJ;
+    kl(3, 9) = kl(9, 3) = -GJ;
+    const double c = p.E * I / (L * L * L);
+    Eigen::Matrix4d kb;
+    kb << 12, 6 * L, -12, 6 * L,             //
+        6 * L, 4 * L * L, -6 * L, 2 * L * L,  //
+        -12, -6 * L, 12, -6 * L,              //
+        6 * L, 2 * L * L, -6 * L, 4 * L * L;
+    kb *= c;
+    // Bending in the local x-y plane (v, rz) and in x-z (w, ry): ry = -dw/dx,
+    // so the rotation terms change sign there.
+    const std::array<int, 4> xy{1, 5, 7, 11}, xz{2, 4, 8, 10};
+    const std::array<double, 4> sxz{1, -1, 1, -1};
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        kl(xy[static_cast<std::size_t>(i)], xy[static_cast<std::size_t>(j)]) += kb(i, j);
+        kl(xz[static_cast<std::size_t>(i)], xz[static_cast<std::size_t>(j)]) +=
+            sxz[static_cast<std::size_t>(i)] * sxz[static_cast<std::size_t>(j)] * kb(i, j);
+      }
+    }
+    Eigen::Matrix<double, 12, 12> r = Eigen::Matrix<double, 12, 12>::Zero();
+    for (int blk = 0; blk < 4; ++blk) r.block<3, 3>(3 * blk, 3 * blk) = lambda;
+    const Eigen::Matrix<double, 12, 12> kg = r.transpose() * kl * r;
+    const std::array<Eigen::Index, 2> base{a, b};
+    for (int i = 0; i < 12; ++i) {
+      const Eigen::Index bi = base[static_cast<std::size_t>(i / 6)];
+      if (bi < 0) continue;
+      for (int j = 0; j < 12; ++j) {
+        const Eigen::Index bj = base[static_cast<std::size_t>(j / 6)];
+        if (bj < 0) continue;
+        if (kg(i, j) != 0.0) tk.emplace_back(bi + i % 6, bj + j % 6, kg(i, j));
+      }
+    }
+    const double me = p.rho_A * L;
+    for (Eigen::Index nb : base) {
+      if (nb < 0) continue;
+      for (int d = 0; d < 3; ++d) tm.emplace_back(nb + d, nb + d, me / 2);
+      for (int d = 3; d < 6; ++d) tm.emplace_back(nb + d, nb + d, me * L * L / 78.0);
+    }
+  };
+  Eigen::Matrix3d column, beam_x, beam_y;
+  column << 0, 0, 1, 0, 1, 0, -1, 0, 0;
+  beam_x = Eigen::Matrix3d::Identity();
+  beam_y << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+  const double mnode = p.floor_mass / static_cast<double>(nodes_per_floor);
+  for (int st = 1; st <= p.stories; ++st) {
+    for (int cy = 0; cy <= p.bays_y; ++cy) {
+      for (int cx = 0; cx <= p.bays; ++cx) {
+        const Eigen::Index top = frame3d_dof(p, st, cx, cy, 0);
+        const Eigen::Index bot = st == 1 ? -1 : frame3d_dof(p, st - 1, cx, cy, 0);
+        element(bot, top, p.story_height, column, p.A_col, p.I_col, p.J_col);
+        for (int d = 0; d < 3; ++d) tm.emplace_back(top + d, top + d, mnode);
+        if (cx < p.bays) {
+          element(top, frame3d_dof(p, st, cx + 1, cy, 0), p.bay_width, beam_x, p.A_beam, p.I_beam, p.J_beam);
+        }
+        if (cy < p.bays_y) {
+          element(top, frame3d_dof(p, st, cx, cy + 1, 0), p.bay_width_y, beam_y, p.A_beam, p.I_beam, p.J_beam);
+        }
+      }
+    }
+  }
+  Structure s;
+  s.K = from_triplets(n, tk);
+  s.M = from_triplets(n, tm);
+  s.C = SparseMat(n, n);
+  s.iota = Eigen::MatrixXd::Zero(n, 3);
+  for (Eigen::Index i = 0; i < n; i += 6)
+    for (int d = 0; d < 3; ++d) s.iota(i + d, d) = 1.0;
+  return s;
+}
+
 Structure make_benchmark_3dof(double floor_mass) {
   require_positive("make_benchmark_3dof", "floor_mass", floor_mass);
   Eigen::Matrix3d k;

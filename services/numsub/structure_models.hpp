@@ -74,6 +74,27 @@ Structure make_frame2d(const Frame2dSpec& spec);
 // DOF index of node (story s = 1..stories, column line c = 0..bays), local dof 0..2.
 Eigen::Index frame2d_dof(const Frame2dSpec& spec, int story, int column, int local);
 
+// 3D moment frame, Euler-Bernoulli beam-columns with torsion, rigid joints,
+// fixed base. Nodes: (stories) x (bays + 1) x (bays_y + 1), six DOFs per node
+// (ux, uy, uz, rx, ry, rz), n = 6 * stories * (bays + 1) * (bays_y + 1).
+// Columns along z, beams along x and y; both bending axes of a member use its
+// I (doubly symmetric sections), torsion G J. Lumped masses: floor_mass over
+// the floor's nodes (three translations) plus each element's rho_A L (HRZ:
+// half per end translation, rho_A L^3 / 78 for each rotation, so M is
+// positive definite). Ground motion drives ux, uy, uz (iota x, y, z).
+struct Frame3dSpec {
+  int bays = 1, bays_y = 1, stories = 1;
+  double bay_width = 6.0, bay_width_y = 6.0, story_height = 3.5;  // m
+  double E = 2.0e11, G = 7.7e10;                                  // Pa
+  double A_col = 1.0e-2, I_col = 1.0e-4, J_col = 2.0e-4;          // m^2, m^4
+  double A_beam = 8.0e-3, I_beam = 2.0e-4, J_beam = 1.0e-5;
+  double rho_A = 80.0;                                            // kg/m
+  double floor_mass = 2.0e4;                                      // kg per floor
+};
+Structure make_frame3d(const Frame3dSpec& spec);
+// DOF index of node (story 1..stories, x line 0..bays, y line 0..bays_y), local dof 0..5.
+Eigen::Index frame3d_dof(const Frame3dSpec& spec, int story, int cx, int cy, int local);
+
 // The RTHS benchmark reference structure (3-DOF condensed frame), case 1 by
 // default: 1000 kg per floor, K as published, no damping (apply one).
 Structure make_benchmark_3dof(double floor_mass = 1000.0);

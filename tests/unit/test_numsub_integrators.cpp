@@ -20,6 +20,7 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 namespace marths::numsub {
 namespace {
@@ -518,6 +519,62 @@ TEST(NumsubIntegrators, BilinearReturnMappingExact) {
   // Dissipated: plastic branch (0.9 fy = 9 N) over d_p = 0.02 m.
   EXPECT_NEAR(e.dissipated_energy(), 9.0 * 0.02, 1e-12);
   EXPECT_NEAR(e.trial(0.035).tangent, 100.0, 1e-12);
+}
+
+// One interface that moves all six Cartesian DOFs: the roof corner of a 3D
+// frame seen through a loading box turned by R (30 deg about z, then 20 deg
+// about x) whose control point is offset by d from the node:
+//   x_c = R (u + theta x d),  theta_c = R theta,  i.e. T = [R, -R [d]x; 0, R].
+// A constant wrench r_E (all six non-zero) held until the heavily damped
+// frame is at rest must give x_c = -T K^-1 S^T T^T r_E, solved here with a
+// dense LDL^T (independent of the integrator's sparse Newton path).
+// Bound: 1e-9 of |x_static| (at rest Newton's increments vanish; measured
+// 5e-12). Each component must move by more
+// than 1e-3 of the largest, so none is left out.
+TEST(NumsubIntegrators, SixDofBoundaryMappingMatchesStatics) {
+  Frame3dSpec p;
+  p.stories = 2;
+  Structure s = make_frame3d(p);
+  apply_rayleigh(s, 1.0, 2.0, 200.0, 2.0);  // overdamped sway: at rest in 2 s
+  const Eigen::Index node = frame3d_dof(p, 2, 1, 1, 0);
+  Interface itf;
+  itf.name = "roof corner";
+  for (int k = 0; k < 6; ++k) itf.dofs.push_back(node + k);
+  const double az = 30.0 * std::numbers::pi / 180.0, ax = 20.0 * std::numbers::pi / 180.0;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+  const Eigen::Vector3d d(0.2, -0.1, 0.3);
+  Eigen::Matrix3d dx;
+  dx << 0, -d.z(), d.y(), d.z(), 0, -d.x(), -d.y(), d.x(), 0;
+  itf.T = Eigen::MatrixXd::Zero(6, 6);
+  itf.T.block<3, 3>(0, 0) = R;
+  itf.T.block<3, 3>(0, 3) = -R * dx;
+  itf.T.block<3, 3>(3, 3) = R;
+  s.interfaces = {itf};
+  ASSERT_NO_THROW(s.validate());
+
+  const Vec6 r{2e4, -1.5e4, 3e4, 4e3, -3e3, 5e3};  // N, N m
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(s.dofs());
+  const Eigen::Matrix<double, 6, 1> rv = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r.data());
+  const Eigen::Matrix<double, 6, 1> fb = -itf.T.transpose() * rv;
+  for (int k = 0; k < 6; ++k) f(node + k) = fb(k);
+  const Eigen::VectorXd u = Eigen::MatrixXd(s.K).ldlt().solve(f);
+  const Eigen::Matrix<double, 6, 1> x_static = itf.T * u.segment<6>(node);
+
+  IntegratorOptions o;
+  o.method = Method::sdirk2;
+  o.linear_solver = LinearSolverKind::klu;
+  StructuralIntegrator integ(s, {}, kDt, o);
+  const std::vector<Vec6> re{r};
+  for (int k = 0; k < 2048; ++k) ASSERT_EQ(integ.step({0, 0, 0}, {0, 0, 0}, re), StepStatus::ok) << k;
+  Vec6 x{}, v{};
+  integ.boundary(0, x, v);
+  double err = 0.0;
+  for (int c = 0; c < 6; ++c) err = std::max(err, std::abs(x[static_cast<std::size_t>(c)] - x_static(c)));
+  const double scale = x_static.cwiseAbs().maxCoeff();
+  RecordProperty("six_dof_rel_error", sci(err / scale));
+  EXPECT_LT(err, 1e-9 * scale);
+  for (int c = 0; c < 6; ++c) EXPECT_GT(std::abs(x_static(c)), 1e-3 * scale) << "Cartesian DOF " << c;
 }
 
 }  // namespace

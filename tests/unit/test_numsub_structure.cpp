@@ -318,3 +318,132 @@ TEST(NumsubStructure, ToLinearModelFeedsTheExistingIntegrator) {
 
 }  // namespace
 }  // namespace marths::numsub
+
+namespace marths::numsub {
+namespace {
+
+// Two identical x-z planes joined by y-beams and loaded alike move alike, so
+// the y-beams and the columns' torsion carry nothing: in-plane, the 3D frame
+// is the 2D one (an independent generator, checked against the portal above).
+// The same in y (the sections are doubly symmetric). Translations only: the 2D
+// rotation is counterclockwise in x-z, the 3D ry the opposite sign.
+TEST(NumsubStructure, Frame3dInPlaneIsFrame2dInBothDirections) {
+  for (int dir : {0, 1}) {
+    Frame3dSpec p3;
+    p3.bays = dir == 0 ? 2 : 1;
+    p3.bays_y = dir == 0 ? 1 : 2;
+    p3.stories = 3;
+    Frame2dSpec p2;
+    p2.bays = 2;
+    p2.stories = 3;
+    const Structure s3 = make_frame3d(p3);
+    const Structure s2 = make_frame2d(p2);
+    ASSERT_EQ(s3.dofs(), 6 * 3 * 3 * 2);
+    EXPECT_NO_THROW(s3.validate());
+    EXPECT_LT((SparseMat(s3.K.transpose()) - s3.K).norm(), 1e-9 * s3.K.norm());
+    Eigen::VectorXd f3 = Eigen::VectorXd::Zero(s3.dofs()), f2 = Eigen::VectorXd::Zero(s2.dofs());
+    for (int st = 1; st <= 3; ++st) {
+      for (int c = 0; c <= 2; ++c) {
+        const double fx = 1e4 * st, fz = -2e3 * (c + 1);  // lateral and gravity-like
+        f2(frame2d_dof(p2, st, c, 0)) = fx;
+        f2(frame2d_dof(p2, st, c, 1)) = fz;
+        for (int other = 0; other <= 1; ++other) {
+          const int cx = dir == 0 ? c : other, cy = dir == 0 ? other : c;
+          f3(frame3d_dof(p3, st, cx, cy, dir)) = fx;
+          f3(frame3d_dof(p3, st, cx, cy, 2)) = fz;
+        }
+      }
+    }
+    const Eigen::VectorXd u3 = Eigen::MatrixXd(s3.K).ldlt().solve(f3);
+    const Eigen::VectorXd u2 = Eigen::MatrixXd(s2.K).ldlt().solve(f2);
+    double worst = 0.0, peak = 0.0;
+    for (int st = 1; st <= 3; ++st) {
+      for (int c = 0; c <= 2; ++c) {
+        for (int other = 0; other <= 1; ++other) {
+          const int cx = dir == 0 ? c : other, cy = dir == 0 ? other : c;
+          worst = std::max(worst, std::abs(u3(frame3d_dof(p3, st, cx, cy, dir)) - u2(frame2d_dof(p2, st, c, 0))));
+          worst = std::max(worst, std::abs(u3(frame3d_dof(p3, st, cx, cy, 2)) - u2(frame2d_dof(p2, st, c, 1))));
+          // Out of plane: nothing.
+          worst = std::max(worst, std::abs(u3(frame3d_dof(p3, st, cx, cy, 1 - dir))));
+          peak = std::max(peak, std::abs(u2(frame2d_dof(p2, st, c, 0))));
+        }
+      }
+    }
+    RecordProperty(dir == 0 ? "x_rel_error" : "y_rel_error", sci(worst / peak));
+    EXPECT_LT(worst, 1e-9 * peak) << "direction " << dir;  // round-off of two factorisations
+  }
+}
+
+// Bad specs are refused, naming the field.
+TEST(NumsubStructure, Frame3dRejectsBadSpecs) {
+  Frame3dSpec p;
+  p.bays_y = 0;
+  EXPECT_THROW(make_frame3d(p), std::invalid_argument);
+  p.bays_y = 1;
+  p.J_col = -1;
+  EXPECT_THROW(make_frame3d(p), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace marths::numsub
+
+#include <fstream>
+
+#include <unistd.h>
+
+#include "common/config.hpp"
+#include "services/numsub/structure_config.hpp"
+
+namespace marths::numsub {
+namespace {
+
+// The YAML's model is the generator's: a 3D frame with Rayleigh damping from
+// its own modes, a bilinear element and one six-DOF interface.
+TEST(NumsubStructure, ModelFromDefinitionFrame3d) {
+  const auto dir = std::filesystem::temp_directory_path() / ("marths_nsd_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "t.yaml") << "test: {name: t1}\n"
+                                   "ground_motion:\n"
+                                   "  x: {file: " MARTHS_DATA_DIR "/ground_motions/I-ELC180.AT2, scale: 0.1}\n"
+                                   "  y: {file: " MARTHS_DATA_DIR "/ground_motions/I-ELC180.AT2, scale: 0.05}\n"
+                                   "plant: {model: axis}\n"
+                                   "structure:\n"
+                                   "  type: frame3d\n"
+                                   "  bays: 2\n  bays_y: 1\n  stories: 2\n"
+                                   "  damping: {type: rayleigh, modes: [1, 4], ratio: 5 %}\n"
+                                   "  elements: [{type: bilinear, dofs: [0], k0: 1e6, fy: 1e4, alpha: 0.1}]\n"
+                                   "  integrator: {method: sdirk2, linear_solver: klu, newton_iterations: 4}\n"
+                                   "  interfaces:\n"
+                                   "    - {site: 0, dofs: [36, 37, 38, 39, 40, 41], transformation: [[1, 0, 0, 0, 0.3, 0],"
+                                   " [0, 1, 0, -0.3, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0],"
+                                   " [0, 0, 0, 0, 0, 1]]}\n";
+  const TestDefinition t = load_test(dir / "t.yaml");
+  const ModelFromDefinition m = model_from_definition(t);
+  std::filesystem::remove_all(dir);
+  Frame3dSpec p;
+  p.bays = 2;
+  p.stories = 2;
+  const Structure g = make_frame3d(p);
+  ASSERT_EQ(m.structure.dofs(), g.dofs());
+  EXPECT_EQ(m.structure.dofs(), 6 * 2 * 3 * 2);
+  EXPECT_LT((SparseMat(m.structure.K) - g.K).norm(), 1e-12 * g.K.norm());
+  // Rayleigh at modes 1 and 4 gives 5 % there.
+  const Modes md = modal_analysis(m.structure);
+  for (int k : {0, 3}) {
+    const Eigen::VectorXd ph = md.phi.col(k);
+    const double zeta = ph.dot(m.structure.C * ph) / (2.0 * md.omega(k));
+    EXPECT_NEAR(zeta, 0.05, 1e-9) << "mode " << k + 1;
+  }
+  ASSERT_EQ(m.structure.interfaces.size(), 1u);
+  EXPECT_EQ(m.structure.interfaces[0].dofs.front(), 36);
+  EXPECT_DOUBLE_EQ(m.structure.interfaces[0].T(0, 4), 0.3);
+  EXPECT_DOUBLE_EQ(m.structure.interfaces[0].T(1, 3), -0.3);
+  EXPECT_EQ(m.elements.bilinear.size(), 1u);
+  EXPECT_EQ(m.options.method, Method::sdirk2);
+  EXPECT_EQ(m.options.linear_solver, LinearSolverKind::klu);
+  EXPECT_EQ(m.options.newton_iterations, 4);
+  EXPECT_EQ(m.sites, std::vector<int>{0});
+}
+
+}  // namespace
+}  // namespace marths::numsub
