@@ -496,7 +496,7 @@ struct SchurSolver {
   SparseMat m, c, k, smat;
   Eigen::VectorXd mv, cv, kv;  // M, C, K values on S's pattern
   Eigen::SimplicialLDLT<SparseMat, Eigen::Lower> ldlt;
-  Eigen::VectorXd rhs, x2;
+  Eigen::VectorXd rhs, kb, x2, dinv;  // dinv: D^-1 of the factorisation
   void* mem = nullptr;
   double gamma = -1.0;
   long factorisations = 0;
@@ -536,6 +536,8 @@ struct SchurSolver {
     scatter(k, kv);
     ldlt.analyzePattern(smat);
     rhs = Eigen::VectorXd::Zero(n);
+    kb = Eigen::VectorXd::Zero(n);
+    dinv = Eigen::VectorXd::Zero(n);
     x2 = Eigen::VectorXd::Zero(n);
   }
 
@@ -559,6 +561,9 @@ struct SchurSolver {
       c.last = 1;
       return SUNLS_PACKAGE_FAIL_REC;
     }
+    // vectorD() returns a copy (an allocation): once per factorisation here,
+    // not on every solve.
+    c.dinv = c.ldlt.vectorD().cwiseInverse();
     c.gamma = g;
     return SUNLS_SUCCESS;
   }
@@ -572,11 +577,19 @@ struct SchurSolver {
     double* xd = N_VGetArrayPointer(x);
     const Eigen::Map<const Eigen::VectorXd> b1(bd, c.n), b2(bd + c.n, c.n);
     Eigen::Map<Eigen::VectorXd> x1(xd, c.n), xx2(xd + c.n, c.n);
+    // Into preallocated vectors: g * (K b1) as one expression would allocate
+    // its temporary on every solve (test_numsub_alloc).
     c.rhs.noalias() = c.m * b2;
-    c.rhs.noalias() -= g * (c.k * b1);
-    c.x2 = c.ldlt.solve(c.rhs);
-    xx2 = c.x2;
-    x1 = b1 + g * c.x2;
+    c.kb.noalias() = c.k * b1;
+    c.rhs -= g * c.kb;
+    // ldlt.solve() would permute in place at the end, which allocates a mask;
+    // the same steps with the permutations into distinct vectors do not.
+    c.x2.noalias() = c.ldlt.permutationP() * c.rhs;
+    c.ldlt.matrixL().solveInPlace(c.x2);
+    c.x2.array() *= c.dinv.array();
+    c.ldlt.matrixU().solveInPlace(c.x2);
+    xx2.noalias() = c.ldlt.permutationPinv() * c.x2;
+    x1 = b1 + g * xx2;
     return SUNLS_SUCCESS;
   }
   static sunindextype lastflag(SUNLinearSolver S) { return of(S).last; }

@@ -1,0 +1,135 @@
+// The integrators' RT path allocates nothing: step() and boundary() of every
+// method and linear solver, linear and hysteretic, after a warm-up. The C heap
+// is interposed (malloc, calloc, realloc, memalign family), not only operator
+// new: SUNDIALS, KLU and Eigen allocate with malloc. Counted on this thread,
+// inside the measured window only.
+#include "services/numsub/integrators.hpp"
+#include "services/numsub/structure_models.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstddef>
+#include <string>
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+}
+
+namespace {
+thread_local bool t_counting = false;
+thread_local long t_allocations = 0;
+inline void count() {
+  if (t_counting) ++t_allocations;
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t m) {
+  count();
+  return __libc_calloc(n, m);
+}
+void* realloc(void* p, std::size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+void* memalign(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+int posix_memalign(void** out, std::size_t a, std::size_t n) {
+  count();
+  void* p = __libc_memalign(a, n);
+  if (!p) return 12;  // ENOMEM
+  *out = p;
+  return 0;
+}
+}
+
+namespace marths::numsub {
+namespace {
+
+constexpr double kDt = 1.0 / 1024.0;
+
+struct Case {
+  std::string name;
+  Method method;
+  LinearSolverKind solver;
+  bool hysteretic;
+};
+
+long allocations_in_steps(const Case& c) {
+  Frame2dSpec p;
+  p.bays = 2;
+  p.stories = 4;
+  Structure s = make_frame2d(p);
+  apply_rayleigh(s, 1.0, 0.05, 20.0, 0.05);
+  Interface a{"a", {frame2d_dof(p, 1, 0, 0)}, Eigen::MatrixXd::Zero(6, 1)};
+  a.T(0, 0) = 1.0;
+  Interface b{"b", {frame2d_dof(p, 4, 2, 0), frame2d_dof(p, 4, 2, 1)}, Eigen::MatrixXd::Zero(6, 2)};
+  b.T(0, 0) = 1.0;
+  b.T(2, 1) = 1.0;
+  s.interfaces = {a, b};
+  NonlinearElements el;
+  if (c.hysteretic) {
+    el.bilinear.emplace_back(DofPair{frame2d_dof(p, 1, 1, 0), -1}, BilinearParams{2e6, 2e3, 0.05});
+    el.bouc_wen.emplace_back(DofPair{frame2d_dof(p, 2, 0, 0), frame2d_dof(p, 1, 0, 0)},
+                             BoucWenParams{2e6, 0.1, 1.0, 50.0, 50.0, 1.0});
+  }
+  IntegratorOptions o;
+  o.method = c.method;
+  o.linear_solver = c.solver;
+  o.newton_iterations = 5;
+  StructuralIntegrator integ(s, std::move(el), kDt, o);
+  std::vector<Vec6> r(2, Vec6{});
+  Vec6 x{}, v{}, acc{};
+  auto one = [&](int k) {
+    // A ground pulse large enough to yield the elements (refactorisations).
+    const double t0 = k * kDt, t1 = (k + 1) * kDt;
+    const Vec3 ag0{3.0 * std::sin(20.0 * t0), 0, 0}, ag1{3.0 * std::sin(20.0 * t1), 0, 0};
+    r[0][0] = 100.0 * std::sin(5.0 * t0);
+    const StepStatus st = integ.step(ag0, ag1, r);
+    for (std::size_t i = 0; i < 2; ++i) integ.boundary(i, ag1, r, x, v, acc);
+    return st;
+  };
+  for (int k = 0; k < 50; ++k) EXPECT_EQ(one(k), StepStatus::ok) << c.name << " warm-up step " << k;
+  t_allocations = 0;
+  t_counting = true;
+  bool ok = true;
+  for (int k = 50; k < 550; ++k) ok = ok && one(k) == StepStatus::ok;
+  t_counting = false;
+  EXPECT_TRUE(ok) << c.name;
+  return t_allocations;
+}
+
+TEST(NumsubAlloc, StepAndBoundaryAllocateNothing) {
+  const std::vector<Case> cases{
+      {"erk4 linear", Method::erk4, LinearSolverKind::dense, false},
+      {"erk4 hysteretic", Method::erk4, LinearSolverKind::dense, true},
+      {"sdirk2 dense linear", Method::sdirk2, LinearSolverKind::dense, false},
+      {"sdirk2 klu linear", Method::sdirk2, LinearSolverKind::klu, false},
+      {"sdirk2 schur linear", Method::sdirk2, LinearSolverKind::schur, false},
+      {"esdirk3 schur linear", Method::esdirk3, LinearSolverKind::schur, false},
+      {"sdirk2 dense hysteretic", Method::sdirk2, LinearSolverKind::dense, true},
+      {"sdirk2 klu hysteretic", Method::sdirk2, LinearSolverKind::klu, true},
+      {"esdirk3 klu hysteretic", Method::esdirk3, LinearSolverKind::klu, true},
+  };
+  for (const Case& c : cases) {
+    const long n = allocations_in_steps(c);
+    RecordProperty("allocations " + c.name, std::to_string(n));
+    EXPECT_EQ(n, 0) << c.name << ": heap allocations in 500 steps";
+  }
+}
+
+}  // namespace
+}  // namespace marths::numsub
