@@ -100,6 +100,10 @@ void run(benchmark::State& state, Method method, LinearSolverKind ls, bool nonli
   state.counters["max_us"] = us.back();
   state.counters["rt1024"] = us.back() < 976.0 ? 1 : 0;
   state.counters["not_conv"] = static_cast<double>(failed);
+  // Where a step's time goes: Newton iterations (one linear solve each) and
+  // right-hand-side evaluations per step.
+  state.counters["newton/step"] = static_cast<double>(stt.newton_iters) / static_cast<double>(stt.steps);
+  state.counters["rhs/step"] = static_cast<double>(stt.rhs_evals) / static_cast<double>(stt.steps);
   state.counters["factor/step"] =
       static_cast<double>(stt.factorisations) / static_cast<double>(stt.steps);
 }
