@@ -71,6 +71,10 @@ int wait_for(pid_t pid, std::chrono::seconds timeout) {
 
 // Benchmark case 1 with the example's specimen (plant.specimen x entries):
 // the reference adds it to the frame at DOF 0.
+// Liveness only (not accuracy): on a machine shared by several builds a
+// lockstep peer can stall for seconds; the defaults (5 s, 20 s) are for rigs.
+const std::string kPatient = " --set qos.step_timeout=30 --set qos.start_timeout=60";
+
 const char* kReferenceArgs =
     " data/structures/benchmark_3dof_M_case1.mtx data/structures/benchmark_3dof_K.mtx"
     " data/ground_motions/RSN6_IMPVALL.I_I-ELC180-hor1.AT2 0.4 0.05 29.13 114.6 119000";
@@ -79,7 +83,7 @@ TEST(NumsubEndToEnd, Benchmark3dofMatchesIndependentReference) {
   const auto out = fresh_dir("marths_numsub_b3");
   const pid_t p = spawn(kBin + "/marths run " + kExample + " --out " + out.string() +
                             " --mode lockstep --no-progress --no-recorder --set test.domain_id=70"
-                            " --set test.duration=25",
+                            " --set test.duration=25" + kPatient,
                         out / "run.log");
   ASSERT_EQ(wait_for(p, std::chrono::seconds(150)), 0) << read_file(out / "run.log");
   const std::string s = read_file(out / "summary.json");
@@ -103,7 +107,7 @@ TEST(NumsubEndToEnd, TwoInterfacesTwoControllerPlantPairs) {
       " {site: 1, dofs: [0, 1], transformation: [[-1, 1], [0, 0], [0, 0], [0, 0], [0, 0], [0, 0]]}]";
   const pid_t run = spawn(kBin + "/marths run " + kExample + " --out " + out.string() +
                               " --mode lockstep --no-progress --no-recorder --set test.domain_id=71"
-                              " --set test.duration=5 --set '" + interfaces + "'",
+                              " --set test.duration=5" + kPatient + " --set '" + interfaces + "'",
                           out / "run.log");
   // Site 1's controller and plant load the launcher's resolved definition,
   // as a second lab would load the same file.
