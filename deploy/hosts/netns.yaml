@@ -5,6 +5,10 @@ deployment:
   name: netns-three-sites
   supervisor: ops                  # `marths run --hosts` runs here (ip netns exec mh-ops marths run ...)
   link_latency: 0 ms               # expected one-way latency site <-> lab
+  # Across hosts DDS Security is on unless said otherwise; for this bench
+  # on one machine, make certificates (scripts/make_security.sh DIR) and set
+  # security_dir: DIR instead to run it secured.
+  security: off
 hosts:
   site:
     address: 10.211.0.1

@@ -5,7 +5,7 @@ deployment:
   name: ucsite-lab
   supervisor: ops                  # the machine you run `marths run --hosts` on
   link_latency: 20 ms              # one way, site <-> lab: scales the cross-site deadlines
-  # security_dir: /etc/marths/security   # passes --security DIR to every service
+  security_dir: /etc/marths/security   # --security DIR to every service (scripts/make_security.sh /etc/marths/security)
 hosts:
   site:
     address: 192.0.2.10

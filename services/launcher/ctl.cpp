@@ -15,6 +15,7 @@
 #include "common/config.hpp"
 #include "common/node.hpp"
 #include "common/qos.hpp"
+#include "common/security.hpp"
 #include "common/topics.hpp"
 
 namespace marths::launcher {
@@ -22,7 +23,7 @@ namespace marths::launcher {
 int ctl(const CtlOptions& o) {
   const TestDefinition t = load_test(o.test, o.sets);
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
-  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+  dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(t.domain_id), o.security, "launcher");
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
   dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
   dds::Reader<marths_ServiceStatus> status_reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));

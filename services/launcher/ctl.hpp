@@ -10,6 +10,7 @@ struct CtlOptions {
   std::string test;
   std::vector<std::string> sets;
   std::string dds_config = "auto";
+  std::string security;            // scripts/make_security.sh DIR (identity "launcher"); empty: off
   double wait_s = 20.0;            // start: how long to wait for READY services
 };
 

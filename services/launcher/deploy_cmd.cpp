@@ -14,6 +14,7 @@
 #include "common/dds.hpp"
 #include "common/node.hpp"
 #include "common/qos.hpp"
+#include "common/security.hpp"
 #include "common/topics.hpp"
 #include "common/clock.hpp"
 #include "services/launcher/hosts.hpp"
@@ -63,7 +64,7 @@ bool long_running(const std::string& s) { return s != "monitor"; }
 int start_or_abort(const Deployment& d, const DeployOptions& o) {
   const TestDefinition t = load_test(o.test, o.sets);
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), dds_config_xml(d, d.supervisor_host()));
-  dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+  dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(t.domain_id), d.security_dir.string(), "launcher");
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
   dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
   dds::Reader<marths_ServiceStatus> reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
@@ -175,7 +176,7 @@ int deploy(const DeployOptions& o) {
     // What the services say on DDS: state, host, and whether they loaded this definition.
     const TestDefinition t = load_test(o.test, o.sets);
     dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), dds_config_xml(d, d.supervisor_host()));
-    dds::Participant pp(static_cast<dds_domainid_t>(t.domain_id));
+    dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(t.domain_id), d.security_dir.string(), "launcher");
     dds::Topic<marths_ServiceStatus> topic(pp, topic::kServiceStatus);
     dds::Reader<marths_ServiceStatus> reader(pp, topic, qos::status(t.name, 2.0 * t.qos.lease_s));
     std::map<std::string, marths_ServiceStatus> seen;

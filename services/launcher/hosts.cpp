@@ -128,9 +128,10 @@ Deployment load_deployment(const std::filesystem::path& file) {
   };
   Map top(root, "", fname);
   top.only({"deployment", "hosts"});
+  bool security_off = false;
   {
     Map m(top.get("deployment"), "deployment", fname);
-    m.only({"name", "supervisor", "link_latency", "security_dir"});
+    m.only({"name", "supervisor", "link_latency", "security", "security_dir"});
     d.name = m.text("name", "", true);
     d.supervisor = m.text("supervisor", "");
     if (const YAML::Node l = m.get("link_latency")) {
@@ -144,6 +145,11 @@ Deployment load_deployment(const std::filesystem::path& file) {
         m.fail(m.field("link_latency"), fmt::format("{:g} s is outside [0, 10] s", d.link_latency_s), l);
     }
     if (const std::string s = m.text("security_dir", ""); !s.empty()) d.security_dir = resolve(s);
+    const std::string sec = m.text("security", "on");
+    if (sec != "on" && sec != "off") m.fail(m.field("security"), fmt::format("'{}' is not on or off", sec), m.get("security"));
+    security_off = sec == "off";
+    if (security_off && !d.security_dir.empty())
+      m.fail(m.field("security"), "is off, but security_dir is set: choose one", m.get("security"));
     m.finish();
   }
   const YAML::Node hosts = top.get("hosts");
@@ -208,6 +214,16 @@ Deployment load_deployment(const std::filesystem::path& file) {
     d.hosts.push_back(std::move(h));
   }
   top.finish();
+  // Across a network, DDS Security is on unless the file says otherwise:
+  // an unsecured plant moves for anyone who joins the domain.
+  const bool networked = std::any_of(d.hosts.begin(), d.hosts.end(),
+                                     [](const Host& h) { return h.dds == "lan" || h.dds == "wan"; });
+  if (networked && d.security_dir.empty() && !security_off) {
+    throw ConfigError(fmt::format(
+        "{}: deployment.security_dir: is required when hosts talk over lan or wan (DDS Security is on by default "
+        "across hosts: make the certificates with scripts/make_security.sh DIR), or set deployment.security: off",
+        fname));
+  }
   if (d.supervisor.empty()) {
     // The launcher runs on the host that needs no prefix, when there is one.
     for (const Host& h : d.hosts)

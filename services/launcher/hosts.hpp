@@ -7,7 +7,8 @@
 //     name: three-sites
 //     supervisor: ops             # the host `marths run` itself runs on
 //     link_latency: 20 ms         # expected one-way latency between hosts
-//     security_dir: /etc/marths/security   # optional: --security DIR to every service
+//     security_dir: /etc/marths/security   # --security DIR to every service (scripts/make_security.sh)
+//     # security: off             # required instead of security_dir when hosts use lan or wan
 //   hosts:
 //     lab:
 //       address: 10.211.0.2       # the address DDS binds to on that host

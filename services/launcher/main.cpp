@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   ctl_cmd->add_option("--set", ctl.sets, "the same --set the services were given");
   ctl_cmd->add_option("--dds-config", ctl.dds_config, "as for the services");
   ctl_cmd->add_option("--wait", ctl.wait_s, "start: seconds to wait for every service to be READY");
+  ctl_cmd->add_option("--security", ctl.security, "DDS Security folder (scripts/make_security.sh), as the services");
 
   marths::launcher::MonitorOptions mon;
   CLI::App* mon_cmd = app.add_subcommand("monitor", "live view of a test's services and topics (deadline misses, rates, latency)");
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
   mon_cmd->add_option("--domain", mon.domain, "DDS domain id (instead of --test)");
   mon_cmd->add_option("--partition", mon.partition, "the test's name, its DDS partition (instead of --test)");
   mon_cmd->add_option("--dds-config", mon.dds_config, "as for the services");
+  mon_cmd->add_option("--security", mon.security, "DDS Security folder (scripts/make_security.sh), as the services");
   mon_cmd->add_flag("--json", mon.json, "one JSON object per refresh, one per line");
   mon_cmd->add_flag("--fail-on-miss", mon.fail_on_miss, "exit with code 3 at the first deadline miss");
   mon_cmd->add_option("--duration", mon.duration_s, "stop after this many seconds (default: until Ctrl-C)");

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
+#include "common/security.hpp"
 #include "common/config.hpp"
 #include "common/dds.hpp"
 #include "common/node.hpp"
@@ -209,7 +210,7 @@ int monitor(const MonitorOptions& o) {
   signal(SIGTERM, on_signal);
 
   dds::Domain dom(static_cast<dds_domainid_t>(domain), resolve_dds_config(o.dds_config));
-  dds::Participant pp(static_cast<dds_domainid_t>(domain));
+  dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(domain), o.security, "monitor");
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
   dds::Topic<marths_Event> event_topic(pp, topic::kEvent);
   dds::Topic<marths_TestState> state_topic(pp, topic::kTestState);

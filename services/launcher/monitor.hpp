@@ -18,6 +18,7 @@ struct MonitorOptions {
   int domain = -1;
   std::string partition;
   std::string dds_config = "auto";
+  std::string security;            // scripts/make_security.sh DIR (identity "monitor"); empty: off
   bool json = false;               // one JSON object per refresh, one per line
   bool fail_on_miss = false;       // exit 3 at the first deadline miss seen
   double duration_s = 0.0;         // 0: until SIGINT/SIGTERM

@@ -118,8 +118,7 @@ int run(const RunOptions& o) {
     so.bin_dir = h.bin_dir;
     so.env.emplace_back("CYCLONEDDS_URI", dds_config_xml(*dep, h));
     args.insert(args.end(), {"--dds-config", "env"});
-    // `marths monitor` does not take --security yet: it watches only unsecured tests.
-    if (!security_dir.empty() && service != "monitor") args.insert(args.end(), {"--security", security_dir.string()});
+    if (!security_dir.empty()) args.insert(args.end(), {"--security", security_dir.string()});
     return std::pair{args, so};
   };
   auto where = [&](const std::string& service) {
@@ -171,9 +170,12 @@ int run(const RunOptions& o) {
   std::vector<marths_Event> events;
   auto drain = [&] {
     marths_Target tg;
-    while (target_reader.take(tg)) rec.add_target(tg);
+    // The summary is of this run's site; other sites' services record their own.
+    while (target_reader.take(tg))
+      if (tg.site == t.site) rec.add_target(tg);
     marths_Restoring rs;
-    while (restoring_reader.take(rs)) rec.add_restoring(rs);
+    while (restoring_reader.take(rs))
+      if (rs.site == t.site) rec.add_restoring(rs);
     marths_ServiceStatus st;
     while (status_reader.take(st)) status[st.service] = st;
     marths_Event ev;

@@ -119,14 +119,34 @@ void check_limits(const Excitation& e, const TestDefinition& t, double fraction)
           t.file.string(), d, kDof[d], t.sysid.rms[d], e.peak[d], 100.0 * fraction, t.controller.pose_limit[d]));
     }
   }
-  if (t.plant.model != "lbcb") return;  // axis: the strokes are the pose itself
+  // The controller's velocity interlock (controller.velocity_limit) acts on
+  // the strokes (axis: on the pose itself); check their speed between steps.
+  const double rate = t.sim_rate_hz;
+  auto check_speed = [&](const std::string& what, double speed) {
+    if (speed > fraction * t.controller.velocity_limit) {
+      throw ConfigError(fmt::format(
+          "{}: the sysid excitation (sysid.rms) moves {} at {:.6g} m/s, above {:g} % of controller.velocity_limit "
+          "{:.6g} m/s: lower the amplitude or sysid.band_high",
+          t.file.string(), what, speed, 100.0 * fraction, t.controller.velocity_limit));
+    }
+  };
+  if (t.plant.model != "lbcb") {  // axis: the strokes are the pose itself
+    for (std::size_t k = 1; k < e.x.size(); ++k)
+      for (int d = 0; d < 6; ++d) check_speed(kDof[d], std::abs(e.x[k][d] - e.x[k - 1][d]) * rate);
+    return;
+  }
   const lbcb::Geometry nominal = lbcb::load_pin_file(t.plant.lbcb.pins.string());
   const lbcb::LbcbKinematics kin(nominal, lbcb::string_pots_along_axes(nominal, t.plant.lbcb.string_pot_offset));
-  Vec6 peak{};
-  for (const Vec6& x : e.x) {
+  Vec6 peak{}, peak_speed{};
+  lbcb::Vec6 previous{};
+  for (std::size_t k = 0; k < e.x.size(); ++k) {
     lbcb::Vec6 s{};
-    kin.inverse(x, s);
-    for (int i = 0; i < 6; ++i) peak[i] = std::max(peak[i], std::abs(s[i]));
+    kin.inverse(e.x[k], s);
+    for (int i = 0; i < 6; ++i) {
+      peak[i] = std::max(peak[i], std::abs(s[i]));
+      if (k > 0) peak_speed[i] = std::max(peak_speed[i], std::abs(s[i] - previous[i]) * rate);
+    }
+    previous = s;
   }
   static const char* kLeg[6] = {"X1", "X2", "Y1", "Z1", "Z2", "Z3"};
   for (int i = 0; i < 6; ++i) {
@@ -136,6 +156,7 @@ void check_limits(const Excitation& e, const TestDefinition& t, double fraction)
           "controller.stroke_limit {:.6g} m: lower the amplitude",
           t.file.string(), kLeg[i], peak[i], 100.0 * fraction, t.controller.stroke_limit[i]));
     }
+    check_speed(std::string("actuator ") + kLeg[i], peak_speed[i]);
   }
 }
 

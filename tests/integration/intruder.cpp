@@ -51,6 +51,25 @@ int write(const dds::Participant& pp, const TestDefinition& t, double duration_s
   dds::Entity writer(w);
   marths_ActuatorCommand c{};
   c.site = t.site;
+  // The worst case: an intruder that knows the test's definition hash, so
+  // that only DDS Security, not the plant's hash check, stands in its way.
+  // Unsecured, every service's ServiceStatus tells it; secured, nothing
+  // matches and it keeps the hash of the definition it was given.
+  c.test_hash = t.hash;
+  {
+    dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
+    dds::Reader<marths_ServiceStatus> status(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    marths_ServiceStatus st{};
+    bool heard = false;
+    while (!heard && std::chrono::steady_clock::now() < until) {
+      heard = status.take(st);
+      if (!heard) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (heard) c.test_hash = st.test_hash;
+    fmt::print("intruder: definition hash {:016x} ({})\n", c.test_hash,
+               heard ? fmt::format("read from {}'s ServiceStatus", st.service) : "of --test; no ServiceStatus heard");
+  }
   c.stroke_cmd[0] = c.stroke_cmd[1] = stroke_m;  // X1, X2: the platform in +x
   const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / t.control_rate_hz));
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);

@@ -105,15 +105,26 @@ class Hosts:
         remote_shell the launcher quotes for it (environment, inline XML)."""
         return ["ip", "netns", "exec", f"{self.prefix}-site", "sh", "-c", 'eval "$*"', "ssh-like"], ", remote_shell: true"
 
-    def hosts_file(self, link_latency="0 ms", site_exec=None, extra="", site_extra=""):
+    def security_dir(self):
+        """Certificates and signed permissions for every service
+        (scripts/make_security.sh), for a run with DDS Security on."""
+        d = os.path.join(self.dir, "security")
+        r = subprocess.run([os.path.join(SRC, "scripts", "make_security.sh"), d], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"make_security.sh failed:\n{r.stdout}{r.stderr}")
+        return d
+
+    def hosts_file(self, link_latency="0 ms", site_exec=None, extra="", site_extra="", security_dir=None):
         path = os.path.join(self.dir, "hosts.yaml")
         p = self.prefix
         site_exec = json.dumps(site_exec or ["ip", "netns", "exec", f"{p}-site"])
+        security = f"security_dir: {security_dir}" if security_dir else "security: off"
         with open(path, "w") as f:
             f.write(f"""deployment:
   name: system-test
   supervisor: ops
   link_latency: {link_latency}
+  {security}
 hosts:
   site: {{address: 10.211.0.1, exec: {site_exec}, dds: wan, services: [numsub]{extra}{site_extra}}}
   lab: {{address: 10.211.0.2, exec: ip netns exec {p}-lab, dds: wan, services: [controller, plant]{extra}}}
@@ -213,8 +224,10 @@ def test_three_hosts_like_loopback():
         # numsub through an ssh-like prefix: its command line, environment
         # and inline DDS profile go through a remote shell's parsing.
         site_exec, site_extra = h.ssh_like_site()
-        rc, s, out, wall = h.run("three_hosts", sets, hosts=h.hosts_file(site_exec=site_exec, site_extra=site_extra))
-        check(rc == 0 and s is not None, "the run across three namespace hosts completes", failures)
+        # With DDS Security on, as a deployment across hosts has it by default.
+        hosts = h.hosts_file(site_exec=site_exec, site_extra=site_extra, security_dir=h.security_dir())
+        rc, s, out, wall = h.run("three_hosts", sets, hosts=hosts)
+        check(rc == 0 and s is not None, "the run across three namespace hosts, with DDS Security, completes", failures)
         if s is None:
             return 1
         check(s["steps_completed"] == s["steps_planned"] == ref["steps_planned"],

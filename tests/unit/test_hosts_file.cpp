@@ -34,7 +34,7 @@ std::string error_of(const std::string& text) {
   return "";
 }
 
-const std::string kThree = R"(deployment: {name: t, supervisor: ops, link_latency: 20 ms}
+const std::string kThree = R"(deployment: {name: t, supervisor: ops, link_latency: 20 ms, security_dir: /etc/marths/security}
 hosts:
   site: {address: 10.0.0.1, exec: ssh -o BatchMode=yes site1, dds: wan, services: [numsub]}
   lab: {address: 10.0.0.2, exec: [ip, netns, exec, lab], dds: lan, services: [controller, plant]}
@@ -47,6 +47,7 @@ TEST(HostsFile, PlacesServicesAndBuildsProfiles) {
   EXPECT_EQ(d.host_of("numsub").name, "site");
   EXPECT_EQ(d.host_of("plant").name, "lab");
   EXPECT_DOUBLE_EQ(d.link_latency_s, 0.020);
+  EXPECT_EQ(d.security_dir, "/etc/marths/security");
   EXPECT_TRUE(d.host_of("numsub").remote_shell);   // ssh: the command line is quoted
   EXPECT_FALSE(d.host_of("plant").remote_shell);
   EXPECT_EQ(d.host_of("plant").exec, (std::vector<std::string>{"ip", "netns", "exec", "lab"}));
@@ -82,6 +83,14 @@ TEST(HostsFile, ErrorsNameFileFieldAndValue) {
   expect("deployment: {name: t}\nhosts:\n  a: {exec: ssh a, dds: loopback}\n", {"deployment.supervisor", "required"});
   expect("deployment: {name: t}\nhosts:\n  a: {address: 10.0.0.1, manager: upstart}\n", {"hosts.a.manager", "upstart"});
   expect("deployment: {name: t}\nhosts: [a, b]\n", {"hosts"});
+  // DDS Security is on by default across hosts: off only when said so.
+  expect("deployment: {name: t}\nhosts:\n  a: {address: 10.0.0.1, dds: wan, services: [numsub]}\n",
+         {"deployment.security_dir", "required", "make_security.sh", "security: off"});
+  expect("deployment: {name: t, security: maybe}\nhosts:\n  a: {dds: loopback}\n", {"deployment.security", "maybe"});
+  expect("deployment: {name: t, security: off, security_dir: /x}\nhosts:\n  a: {dds: loopback}\n",
+         {"deployment.security", "choose one"});
+  EXPECT_EQ(error_of("deployment: {name: t, security: off}\nhosts:\n  a: {address: 10.0.0.1, dds: wan}\n"), "");
+  EXPECT_EQ(error_of("deployment: {name: t}\nhosts:\n  a: {dds: loopback}\n"), "");  // one machine: off
 }
 
 TEST(HostsFile, ShellQuoting) {

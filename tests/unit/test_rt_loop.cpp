@@ -16,8 +16,22 @@ TEST(Histogram, QuantilesToOneBucket) {
   EXPECT_NEAR(static_cast<double>(h.quantile(0.5)), 500e3, 2e3);
   EXPECT_NEAR(static_cast<double>(h.quantile(0.99)), 990e3, 2e3);
   EXPECT_EQ(h.quantile(1.0), 1'000'000);
-  h.add(50'000'000);  // beyond the last bucket: still the exact maximum
-  EXPECT_EQ(h.max(), 50'000'000);
+  h.add(5'000'000'000);  // beyond the last bucket: still the exact maximum
+  EXPECT_EQ(h.max(), 5'000'000'000);
+}
+
+TEST(Histogram, WideAreaLatenciesToOneCoarseBucket) {
+  // A 20 +- 5 ms link: above the fine range, quantiles to 100 us.
+  Histogram h;
+  for (int i = 0; i <= 1000; ++i) h.add(15'000'000 + i * 10'000);  // 15..25 ms
+  EXPECT_NEAR(static_cast<double>(h.quantile(0.5)), 20e6, 0.11e6);
+  EXPECT_NEAR(static_cast<double>(h.quantile(0.99)), 24.9e6, 0.11e6);
+  EXPECT_EQ(h.quantile(1.0), 25'000'000);
+  Histogram far;
+  far.add(400'000'000);
+  far.add(400'000'000);
+  far.add(900'000'000);
+  EXPECT_NEAR(static_cast<double>(far.quantile(0.5)), 400e6, 0.11e6);
 }
 
 TEST(PeriodicLoop, CountsCyclesAndStopsWhenTheBodySaysSo) {
