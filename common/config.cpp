@@ -280,6 +280,7 @@ std::uint64_t content_hash(const YAML::Node& root, const TestDefinition& t) {
   if (c["plant"] && c["plant"]["lbcb"] && !t.plant.lbcb.pins.empty())
     c["plant"]["lbcb"]["pins"] = by_content(t.plant.lbcb.pins);
   if (!t.controller.calibration.empty()) c["controller"]["calibration"] = by_content(t.controller.calibration);
+  if (!t.controller.model.empty()) c["controller"]["model"] = by_content(t.controller.model);
   YAML::Emitter out;
   out << c;
   return fnv1a(out.c_str());
@@ -400,7 +401,22 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   const bool lbcb = model == "lbcb";
   {
     Fields f = top.sub("controller");
-    t.controller.compensation = f.text("compensation", "none", {"none"});
+    // none: x_cmd = x_target; feedforward: the inverse model of
+    // controller.model (marths design's file, or marths sysid's model.json).
+    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward"});
+    if (const std::string m = f.text("model", ""); !m.empty()) {
+      const std::filesystem::path mp(m);
+      t.controller.model = mp.is_absolute() ? mp : (base / mp).lexically_normal();
+      if (!std::filesystem::exists(t.controller.model)) {
+        f.fail(f.field("model"), fmt::format("'{}' does not exist", t.controller.model.string()), f.raw("model"));
+      }
+    }
+    if (t.controller.compensation != "none" && t.controller.model.empty()) {
+      f.fail(f.field("compensation"),
+             fmt::format("'{}' needs controller.model (marths design's output or marths sysid's model.json)",
+                         t.controller.compensation),
+             f.raw("compensation"));
+    }
     if (const std::string c = f.text("calibration", ""); !c.empty()) {
       const std::filesystem::path cp(c);
       t.controller.calibration = cp.is_absolute() ? cp : (base / cp).lexically_normal();
@@ -534,6 +550,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   root["ground_motion"]["file"] = t.ground_motion.file.string();
   if (lbcb) root["plant"]["lbcb"]["pins"] = t.plant.lbcb.pins.string();
   if (!t.controller.calibration.empty()) root["controller"]["calibration"] = t.controller.calibration.string();
+  if (!t.controller.model.empty()) root["controller"]["model"] = t.controller.model.string();
   YAML::Emitter out;
   out << root;
   t.canonical_yaml = out.c_str();

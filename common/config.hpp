@@ -68,6 +68,7 @@ struct TestDefinition {
   struct Controller {
     std::string compensation = "none";
     std::filesystem::path calibration;  // marths calibrate's file; empty: nominal geometry
+    std::filesystem::path model;        // marths design's file or marths sysid's model.json
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
     Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
     // After an interlock, an abort or a lost numsub: hold, then ramp to rest.

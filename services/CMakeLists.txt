@@ -87,3 +87,13 @@ target_link_libraries(marths PRIVATE marths_sysid)
 target_compile_definitions(marths PRIVATE MARTHS_SYSID_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py")
 install(TARGETS marths-excite RUNTIME DESTINATION bin)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py DESTINATION share/marths)
+
+# Compensator design (paper 3.3 iv): the feedforward inverse of marths
+# sysid's model; `marths design` writes it, the controller runs it.
+add_library(marths_design design/feedforward.cpp controller/compensator.cpp)
+target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_design PUBLIC Eigen3::Eigen PRIVATE yaml-cpp fmt::fmt)
+marths_warnings(marths_design)
+target_link_libraries(marths-controller PRIVATE marths_design)
+target_sources(marths PRIVATE launcher/design_cmd.cpp)
+target_link_libraries(marths PRIVATE marths_design)

@@ -142,3 +142,7 @@ add_test(NAME py.Sysid.test_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_
 set_tests_properties(py.Sysid.test_end_to_end PROPERTIES LABELS dds TIMEOUT 240
   ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths-controller marths-plant marths-recorder)
+# Compensator design (feedforward inverse of the identified model) and the
+# controller's Compensator block, math only.
+marths_test(test_design unit unit/test_design.cpp)
+target_link_libraries(test_design PRIVATE marths_design)

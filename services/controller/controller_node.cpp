@@ -24,6 +24,7 @@
 #include "common/lbcb_kinematics.hpp"
 #include "common/node.hpp"
 #include "services/calibrate/calibration.hpp"
+#include "services/controller/compensator.hpp"
 #include "services/controller/controller_model.hpp"
 
 namespace marths::controller {
@@ -78,6 +79,7 @@ class Controller {
         n_(t_.ticks_per_step()),
         kin_(make_kinematics(t_)),
         interp_(n_, 1.0 / t_.sim_rate_hz),
+        comp_(make_compensator(t_.controller.compensation, t_.controller.model, 1.0 / t_.sim_rate_hz)),
         command_writer_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
         state_writer_(node.participant(), node.state_topic, qos::state(t_.name)),
@@ -181,6 +183,7 @@ class Controller {
       if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
     }
     interp_.command(j_, x_cmd_);
+    comp_.apply(interp_, j_, x_cmd_);  // controller.compensation; none leaves x_cmd
     int index = -1;
     switch (check_strokes(x_cmd_, t_.controller.pose_limit, index)) {
       case LimitCheck::ok: break;
@@ -460,6 +463,7 @@ class Controller {
   const int n_;
   std::unique_ptr<kinematics::Kinematics> kin_;  // nominal geometry
   TargetInterpolator interp_;
+  Compensator comp_;
 
   dds::Writer<marths_ActuatorCommand> command_writer_;
   dds::Writer<marths_Restoring> restoring_writer_;

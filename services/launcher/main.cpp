@@ -5,6 +5,7 @@
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S]
 //   marths report DIR
 //   marths sysid TEST.yaml --out DIR
+//   marths design MODEL --out CONTROLLER
 #include <algorithm>
 #include <iostream>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "services/launcher/calibrate_cmd.hpp"
 #include "services/launcher/ctl.hpp"
 #include "services/launcher/deploy_cmd.hpp"
+#include "services/launcher/design_cmd.hpp"
 #include "services/launcher/kinematics_cmd.hpp"
 #include "services/launcher/monitor.hpp"
 #include "services/launcher/report.hpp"
@@ -110,6 +112,13 @@ int main(int argc, char** argv) {
   sid_cmd->add_flag("!--no-plots", sid.plots, "do not draw the Bode plots");
   sid_cmd->add_flag("--refit", sid.refit, "estimate and fit again from DIR/run/timeseries.csv (same test and --set), without running the loop");
 
+  marths::launcher::DesignOptions des;
+  CLI::App* des_cmd = app.add_subcommand("design", "compensator design (paper 3.3 iv): feedforward inverse of marths sysid's model");
+  des_cmd->add_option("model", des.model, "marths sysid's model.json")->required()->check(CLI::ExistingFile);
+  des_cmd->add_option("--out", des.out, "the controller file (JSON) for controller.model")->required();
+  des_cmd->add_option("--order", des.order, "highest target derivative used (0..3)")->check(CLI::Range(0, 3));
+  des_cmd->add_option("--band", des.band_hz, "fit the inverse over 0..BAND Hz")->check(CLI::Range(0.1, 100.0));
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
@@ -119,6 +128,7 @@ int main(int argc, char** argv) {
     if (*rep_cmd) return marths::launcher::report(rep);
     if (*cal_cmd) return marths::launcher::calibrate(cal);
     if (*sid_cmd) return marths::launcher::sysid(sid);
+    if (*des_cmd) return marths::launcher::design(des);
     if (*kin_cmd) {
       kin.direction = *ik_cmd ? "ik" : "fk";
       std::copy(kin_values.begin(), kin_values.end(), kin.values.begin());

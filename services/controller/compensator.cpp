@@ -1,0 +1,29 @@
+#include "services/controller/compensator.hpp"
+
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "services/design/feedforward.hpp"
+
+namespace marths::controller {
+
+Compensator::Compensator(const design::Feedforward& ff, double sim_dt)
+    : active_(true), order_(ff.order), dt_(sim_dt) {
+  if (!(sim_dt > 0.0)) throw std::runtime_error(fmt::format("compensator: step {} s must be positive", sim_dt));
+  if (ff.order < 0 || ff.order > 3) throw std::runtime_error(fmt::format("compensator: order {} not in 0..3", ff.order));
+  for (std::size_t k = 0; k < 4; ++k)
+    for (int i = 0; i < 6; ++i)
+      for (int c = 0; c < 6; ++c) g_[k][static_cast<std::size_t>(i * 6 + c)] = ff.g[k](i, c);
+}
+
+Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt) {
+  if (mode == "none") return Compensator();
+  if (mode == "feedforward") {
+    if (model.empty()) throw std::runtime_error("controller.compensation feedforward needs controller.model");
+    return Compensator(design::load_feedforward(model), sim_dt);
+  }
+  throw std::runtime_error(fmt::format("controller.compensation '{}' is not one of none, feedforward", mode));
+}
+
+}  // namespace marths::controller
