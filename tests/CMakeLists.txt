@@ -146,3 +146,9 @@ add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths
 # controller's Compensator block, math only.
 marths_test(test_design unit unit/test_design.cpp)
 target_link_libraries(test_design PRIVATE marths_design)
+# Feedforward compensation of the paper example end to end (domain 100).
+foreach(name test_feedforward_paper_example test_bad_settings_are_named)
+  add_test(NAME py.Compensation.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_compensation.py ${name})
+  set_tests_properties(py.Compensation.${name} PROPERTIES LABELS dds TIMEOUT 200
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()
