@@ -152,3 +152,5 @@ foreach(name test_feedforward_paper_example test_bad_settings_are_named)
   set_tests_properties(py.Compensation.${name} PROPERTIES LABELS dds TIMEOUT 200
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+marths_test(test_riccati unit unit/test_riccati.cpp)
+target_link_libraries(test_riccati PRIVATE marths_design)
