@@ -172,3 +172,15 @@ marths_test(test_config_structure unit unit/test_config_structure.cpp)
 target_link_libraries(test_config_structure PRIVATE marths_common)
 marths_test(test_numsub_alloc unit unit/test_numsub_alloc.cpp)
 target_link_libraries(test_numsub_alloc PRIVATE marths_numsub_model)
+# Compensator design (feedforward inverse of the identified model) and the
+# controller's Compensator block, math only.
+marths_test(test_design unit unit/test_design.cpp)
+target_link_libraries(test_design PRIVATE marths_design)
+# Feedforward compensation of the paper example end to end (domain 100).
+foreach(name test_feedforward_paper_example test_bad_settings_are_named)
+  add_test(NAME py.Compensation.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_compensation.py ${name})
+  set_tests_properties(py.Compensation.${name} PROPERTIES LABELS dds TIMEOUT 200
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()
+marths_test(test_riccati unit unit/test_riccati.cpp)
+target_link_libraries(test_riccati PRIVATE marths_design)
