@@ -132,7 +132,13 @@ void Table::create_datasets() {
     const hid_t space = check_id(H5Screate_simple(rank, dims, maxdims), where + ": dataspace");
     const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
     herr_t rc = dcpl >= 0 ? H5Pset_chunk(dcpl, rank, chunk) : -1;
-    c.dataset = rc >= 0 ? H5Dcreate2(group_, c.name.c_str(), file_type(c.type), space, H5P_DEFAULT, dcpl, H5P_DEFAULT) : -1;
+    // The file is only appended to and never read back while open: a chunk
+    // cache of two chunks per dataset is enough (HDF5's default, 1 MiB per
+    // dataset, over a hundred datasets, is memory the recorder never needs).
+    const hid_t dapl = H5Pcreate(H5P_DATASET_ACCESS);
+    rc = rc >= 0 && dapl >= 0 ? H5Pset_chunk_cache(dapl, 13, 2 * chunk_rows * c.width * c.elem, 1.0) : -1;
+    c.dataset = rc >= 0 ? H5Dcreate2(group_, c.name.c_str(), file_type(c.type), space, H5P_DEFAULT, dcpl, dapl) : -1;
+    if (dapl >= 0) H5Pclose(dapl);
     if (dcpl >= 0) H5Pclose(dcpl);
     H5Sclose(space);
     check_id(c.dataset, where + ": cannot create dataset");
