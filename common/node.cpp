@@ -89,15 +89,6 @@ dds::Qos Node::loop_qos(double rate_hz, int depth) const {
     p.deadline_factor += 2.0 * test_.qos.link_latency_s * rate_hz;
   }
   p.depth = depth > 0 ? depth : std::max(16, static_cast<int>(std::ceil(rate_hz)));
-  // Lockstep runs as fast as the slowest service allows, several times the
-  // nominal rate: a keep-last history of one nominal second is then a
-  // fraction of a second, and a recorder or supervisor that falls behind
-  // by more loses samples. Keeping all lets the writers wait for them
-  // instead (lockstep keeps no clock, so waiting costs nothing but time).
-  if (mode_ == Mode::lockstep) {
-    p.keep_all = true;
-    p.max_blocking_s = test_.qos.step_timeout_s;
-  }
   p.lease_s = test_.qos.lease_s;
   p.partition = test_.name;
   return qos::loop_topic(p);

@@ -21,16 +21,8 @@ dds::Qos loop_topic(const LoopTopic& p) {
   dds::Qos q;
   // A keep-last writer never blocks, so max_blocking_time only bounds the
   // case of full resource limits; keep it short for the real-time writer.
-  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, seconds(p.max_blocking_s));
-  if (p.keep_all) {
-    dds_qset_history(q.get(), DDS_HISTORY_KEEP_ALL, 0);
-    // Once acknowledged, only the last sample stays for a late joiner (the
-    // writer history cache would otherwise keep the whole test).
-    dds_qset_durability_service(q.get(), 0, DDS_HISTORY_KEEP_LAST, 1, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
-                                DDS_LENGTH_UNLIMITED);
-  } else {
-    dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, p.depth);
-  }
+  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_MSECS(1));
+  dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, p.depth);
   // Transient-local: a reader that matches a moment after the writer's first
   // sample (discovery is not symmetric in time) still gets it from history.
   dds_qset_durability(q.get(), DDS_DURABILITY_TRANSIENT_LOCAL);

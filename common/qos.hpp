@@ -1,8 +1,7 @@
 // Named QoS profiles, so that every service agrees on them.
 //
 // The periodic loop topics (Target, Restoring, ActuatorCommand, DaqSample) are
-// reliable, transient-local, with a keep-last history (realtime) or keep-all
-// (lockstep) and a deadline of period * factor;
+// reliable, transient-local, with a keep-last history and a deadline of period * factor;
 // the offered deadline equals the requested one so the endpoints always match.
 // State-like topics are transient-local so a late joiner gets the last value.
 #pragma once
@@ -17,10 +16,6 @@ struct LoopTopic {
   double period_s = 0.0;          // nominal sample period
   double deadline_factor = 4.0;   // deadline = period * factor (0: no deadline)
   int depth = 16;                 // keep-last history
-  // Keep all instead (lockstep): no sample is dropped for a slow reader; a
-  // writer that runs ahead of one waits up to max_blocking_s.
-  bool keep_all = false;
-  double max_blocking_s = 0.001;
   double lease_s = 1.0;           // automatic liveliness lease
   std::string partition;          // the test's partition
 };

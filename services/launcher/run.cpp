@@ -320,9 +320,24 @@ int run(const RunOptions& o) {
         if (st.state == marths_SERVICE_HELD) return true;
       return false;
     };
+    // A service that has said DONE or FAILED is in its last act, waiting
+    // for the recorder to acknowledge its history (qos.flush_timeout):
+    // a signal then would cut the record short.
+    auto flushing = [&] {
+      for (const Child& c : children) {
+        const auto it = status.find(c.service);
+        if (c.running && it != status.end() &&
+            (it->second.state == marths_SERVICE_DONE || it->second.state == marths_SERVICE_FAILED))
+          return true;
+      }
+      return false;
+    };
+    const auto flush_bound = std::chrono::seconds(3) + std::chrono::duration<double>(t.qos.flush_timeout_s);
     while (any_running()) {
       const auto waited = std::chrono::steady_clock::now() - abort_start;
-      if (waited > std::chrono::seconds(3) && !(ramping() && waited < std::chrono::minutes(10))) break;
+      if (waited > std::chrono::seconds(3) && !(ramping() && waited < std::chrono::minutes(10)) &&
+          !(flushing() && waited < flush_bound))
+        break;
       drain();
       reap();
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
