@@ -210,6 +210,7 @@ void Node::start_status(double period_s) {
   status_thread_ = std::thread([this, period] {
     while (!stop_status_.load()) {
       if (status_hook_) status_hook_();
+      report_deferred();
       publish_status();
       std::this_thread::sleep_for(period);
     }
@@ -224,18 +225,28 @@ bool Node::abort_requested() {
   return aborted_.load();
 }
 
-bool Node::next_command(marths_TestControl& out) {
+bool Node::next_command(marths_TestControl& out) noexcept {
   while (control_reader_.take(out)) {
     if (out.test_hash != test_.hash) {
-      event(marths_SEVERITY_ERROR, "config_mismatch",
-            fmt::format("TestControl {} for definition {:016x} refused: this service loaded {:016x}",
-                        static_cast<int>(out.command), out.test_hash, test_.hash));
+      foreign_hash_.store(out.test_hash, std::memory_order_relaxed);
+      foreign_command_.store(static_cast<int>(out.command), std::memory_order_relaxed);
+      foreign_commands_.fetch_add(1, std::memory_order_release);
       continue;
     }
     if (out.command == marths_CMD_ABORT) aborted_.store(true);
     return true;
   }
   return false;
+}
+
+void Node::report_deferred() {
+  const std::uint64_t n = foreign_commands_.load(std::memory_order_acquire);
+  if (n == foreign_reported_) return;
+  event(marths_SEVERITY_ERROR, "config_mismatch",
+        fmt::format("TestControl {} for definition {:016x} refused: this service loaded {:016x}{}",
+                    foreign_command_.load(std::memory_order_relaxed), foreign_hash_.load(std::memory_order_relaxed),
+                    test_.hash, n - foreign_reported_ > 1 ? fmt::format(" ({} such commands)", n - foreign_reported_) : ""));
+  foreign_reported_ = n;
 }
 
 bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
@@ -314,6 +325,7 @@ void Node::finish(marths_ServiceState final_state, const std::vector<const dds::
   log(fmt::format("{} after {} of {}", final_state == marths_SERVICE_DONE ? "done" : "stopped",
                   progress_.load(), total_.load()));
   stop_status();
+  report_deferred();
   publish_status();
   // A writer's history dies with its process: wait until every reliable
   // reader (the recorder above all, which may lag behind) has acknowledged.

@@ -141,9 +141,10 @@ class Node {
 
   // The next TestControl of this test after START (hold, resume, abort),
   // for the service that runs the test's state machine. A command for
-  // another definition is refused with an Event naming both hashes. ABORT
-  // also sets abort_requested(). Real-time safe when nothing is there.
-  bool next_command(marths_TestControl& out);
+  // another definition is refused: counted here, and the Event naming both
+  // hashes is published by the status thread. ABORT also sets
+  // abort_requested(). Real-time safe.
+  bool next_command(marths_TestControl& out) noexcept;
 
   // Publishes the final status and waits (bounded) until the given writers'
   // samples are acknowledged, so that nothing sent is lost at exit.
@@ -154,6 +155,8 @@ class Node {
 
  private:
   void publish_status();
+  // Publishes the Events the real-time side only counted (status thread).
+  void report_deferred();
 
   dds::Topic<marths_ServiceStatus> status_topic_;
   dds::Topic<marths_TestControl> control_topic_;
@@ -174,6 +177,11 @@ class Node {
   std::atomic<marths_ServiceState> state_{marths_SERVICE_STARTING};
   std::atomic<std::uint64_t> progress_{0}, total_{0};
   std::atomic<bool> aborted_{false};
+  // A foreign TestControl seen by next_command(): how many, and the last one.
+  std::atomic<std::uint64_t> foreign_commands_{0};
+  std::uint64_t foreign_reported_ = 0;  // status thread only
+  std::atomic<std::uint64_t> foreign_hash_{0};
+  std::atomic<int> foreign_command_{0};
   std::mutex mutex_;  // status publication and detail text
   std::string detail_;
   std::atomic<bool> stop_status_{false};

@@ -114,7 +114,10 @@ int ctl(const CtlOptions& o) {
     }
     marths_Event e;
     while (event_reader.take(e)) {
-      if (e.send_time_ns >= sent_ns && std::string(e.code) == "refused") {
+      // refused: not allowed in this phase; config_mismatch: this ctl loaded
+      // another definition than the services (the controller names both).
+      const std::string code = e.code;
+      if (e.send_time_ns >= sent_ns && (code == "refused" || code == "config_mismatch")) {
         fmt::print(stderr, "marths ctl: {}: {}\n", e.source, e.message);
         return 1;
       }

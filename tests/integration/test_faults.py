@@ -107,6 +107,13 @@ class Faults(unittest.TestCase):
         out = lib.fresh_dir("faults_hold")
         run = lib.start_run(out, 86)
         wait_for_step(out, run, 1000)
+        # An operator with another definition (one value differs) cannot hold
+        # the test: the controller refuses naming both hashes, and ctl says so.
+        foreign = subprocess.run([lib.MARTHS, "ctl", "hold", "--test", os.path.join(out, "test.yaml"),
+                                  "--set", "controller.velocity_limit=0.4 m/s"], capture_output=True, text=True,
+                                 timeout=60)
+        self.assertNotEqual(foreign.returncode, 0, foreign.stdout + foreign.stderr)
+        self.assertIn("refused: this service loaded", foreign.stderr)
         h = ctl(out, "hold")
         self.assertEqual(h.returncode, 0, h.stdout + h.stderr)
         self.assertIn("is held", h.stdout)
@@ -127,8 +134,12 @@ class Faults(unittest.TestCase):
         # (measured: 8.796 % plain, 8.765 % with a hold at step ~1900).
         self.assertLess(abs(sh["rms_error_pct"] - sp["rms_error_pct"]), 0.25,
                         (sh["rms_error_pct"], sp["rms_error_pct"]))
-        self.assertEqual([e["code"] for e in events(sh) if e["code"] in ("held", "refused", "resumed")],
-                         ["held", "refused", "resumed"])
+        self.assertEqual([e["code"] for e in events(sh) if e["code"] in ("config_mismatch", "held", "refused", "resumed")],
+                         ["config_mismatch", "held", "refused", "resumed"])
+        mismatch = events(sh, "config_mismatch")[0]
+        self.assertEqual(mismatch["source"], "controller")
+        h = sh["test_hash"] if isinstance(sh["test_hash"], int) else int(sh["test_hash"], 16)
+        self.assertIn(f"this service loaded {h:016x}", mismatch["message"])
 
         rp = lib.load_record(os.path.join(plain, "record.mat"))
         rh = lib.load_record(os.path.join(out, "record.mat"))
