@@ -360,17 +360,27 @@ int run(const RunOptions& o) {
     // The others are gone: the recorder stops by itself once it has their
     // final status and the topics are quiet; a crashed service never sends
     // one, so after a grace period SIGTERM (it closes the file cleanly).
-    for (int i = 0; i < 150 && recorder->running; ++i) {
-      drain();
-      reap_one(*recorder);
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+    // Either wait lasts as long as the recorder is still writing a backlog
+    // (its progress, the Restoring samples recorded, goes on growing): a
+    // recorder that fell behind on a loaded host loses nothing by it.
+    auto wait_recorder = [&](double quiet_s) {
+      std::uint64_t seen = 0;
+      auto last_change = std::chrono::steady_clock::now();
+      while (recorder->running &&
+             std::chrono::steady_clock::now() - last_change < std::chrono::duration<double>(quiet_s)) {
+        drain();
+        reap_one(*recorder);
+        auto it = status.find("recorder");
+        if (it != status.end() && it->second.progress != seen) {
+          seen = it->second.progress;
+          last_change = std::chrono::steady_clock::now();
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    };
+    wait_recorder(3.0);
     if (recorder->running) kill(recorder->pid, SIGTERM);
-    for (int i = 0; i < 500 && recorder->running; ++i) {
-      drain();
-      reap_one(*recorder);
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+    wait_recorder(10.0);
     if (recorder->running) {
       kill(recorder->pid, SIGKILL);
       while (recorder->running) {
