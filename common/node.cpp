@@ -34,6 +34,21 @@ void add_node_options(CLI::App& app, NodeOptions& o) {
   app.add_option("--security", o.security, "DDS Security on, with the certificates of scripts/make_security.sh DIR");
 }
 
+int service_main(int argc, char** argv, const char* service, const char* description,
+                 const std::function<int(Node&)>& run) {
+  CLI::App app{description};
+  NodeOptions options;
+  add_node_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    Node node(service, options);
+    return run(node);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "[marths-{}] error: {}\n", service, e.what());
+    return 1;
+  }
+}
+
 std::string resolve_dds_config(const std::string& choice, int recv_priority) {
   if (choice == "env") return {};
   if (choice == "loopback") return qos::loopback_config(recv_priority);

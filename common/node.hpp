@@ -44,6 +44,13 @@ struct NodeOptions {
 // Adds --test, --set, --mode, --dds-config, --security to a service's command line.
 void add_node_options(CLI::App& app, NodeOptions& o);
 
+class Node;
+// A service's main(): its command line (the node options), its Node, then
+// `run`; what any of it throws ends the process with code 1 and the message,
+// prefixed with the service's name.
+int service_main(int argc, char** argv, const char* service, const char* description,
+                 const std::function<int(Node&)>& run);
+
 // Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,
 // else the built-in loopback configuration (a test never touches the network
 // unless told to); "env" means CYCLONEDDS_URI or Cyclone's defaults.

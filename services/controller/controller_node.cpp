@@ -811,16 +811,7 @@ class Controller {
 }  // namespace marths::controller
 
 int main(int argc, char** argv) {
-  CLI::App app{"marths-controller: the real-time loop, target interpolation and kinematics"};
-  marths::NodeOptions options;
-  marths::add_node_options(app, options);
-  CLI11_PARSE(app, argc, argv);
-  try {
-    marths::Node node("controller", options);
-    marths::controller::Controller c(node);
-    return c.run();
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "[marths-controller] error: {}\n", e.what());
-    return 1;
-  }
+  return marths::service_main(argc, argv, "controller",
+                              "marths-controller: the real-time loop, target interpolation and kinematics",
+                              [](marths::Node& node) { return marths::controller::Controller(node).run(); });
 }

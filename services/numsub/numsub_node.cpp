@@ -319,15 +319,6 @@ int run(Node& node) {
 }  // namespace marths::numsub
 
 int main(int argc, char** argv) {
-  CLI::App app{"marths-numsub: the numerical substructure of a hybrid test"};
-  marths::NodeOptions options;
-  marths::add_node_options(app, options);
-  CLI11_PARSE(app, argc, argv);
-  try {
-    marths::Node node("numsub", options);
-    return marths::numsub::run(node);
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "[marths-numsub] error: {}\n", e.what());
-    return 1;
-  }
+  return marths::service_main(argc, argv, "numsub", "marths-numsub: the numerical substructure of a hybrid test",
+                              marths::numsub::run);
 }

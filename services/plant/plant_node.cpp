@@ -321,20 +321,10 @@ class PlantNode {
 }  // namespace marths::plant
 
 int main(int argc, char** argv) {
-  CLI::App app{"marths-plant: emulated servo-hydraulic actuators, specimen and DAQ"};
-  marths::NodeOptions options;
-  marths::add_node_options(app, options);
-  CLI11_PARSE(app, argc, argv);
-  try {
-    marths::Node node("plant", options);
-    if (node.test().plant.model == "axis") {
-      marths::plant::PlantNode<marths::plant::AxisPlant> p(node);
-      return p.run();
-    }
-    marths::plant::PlantNode<marths::plant::LbcbPlant> p(node);
-    return p.run();
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "[marths-plant] error: {}\n", e.what());
-    return 1;
-  }
+  return marths::service_main(argc, argv, "plant", "marths-plant: emulated servo-hydraulic actuators, specimen and DAQ",
+                              [](marths::Node& node) {
+                                if (node.test().plant.model == "axis")
+                                  return marths::plant::PlantNode<marths::plant::AxisPlant>(node).run();
+                                return marths::plant::PlantNode<marths::plant::LbcbPlant>(node).run();
+                              });
 }

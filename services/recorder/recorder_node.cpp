@@ -8,6 +8,7 @@
 // 0.5 s so nothing received is lost if it is killed in turn, and closes the
 // file cleanly on SIGINT/SIGTERM. It stops by itself once every other service
 // has reported DONE or FAILED (or lost liveliness) and the topics are quiet.
+#include <malloc.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -271,7 +272,11 @@ int run(int argc, char** argv) {
     std::int64_t last_flush = marths::monotonic_ns();
     while (!g_stop && !all_finished()) {
       if (!backlog) (void)ws.wait(DDS_MSECS(50));
+      const bool behind = backlog;
       drain();
+      // Caught up after a backlog: give the memory it took back to the
+      // system, so that RSS shows what the recorder holds, not its peak.
+      if (behind && !backlog) malloc_trim(0);
       if (marths::monotonic_ns() - last_flush > 500'000'000) {
         file.flush();
         last_flush = marths::monotonic_ns();

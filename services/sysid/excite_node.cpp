@@ -133,15 +133,7 @@ int run(Node& node) {
 }  // namespace marths::sysid
 
 int main(int argc, char** argv) {
-  CLI::App app{"marths-excite: band-limited random excitation in place of numsub (marths sysid)"};
-  marths::NodeOptions options;
-  marths::add_node_options(app, options);
-  CLI11_PARSE(app, argc, argv);
-  try {
-    marths::Node node("excite", options);
-    return marths::sysid::run(node);
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "[marths-excite] error: {}\n", e.what());
-    return 1;
-  }
+  return marths::service_main(argc, argv, "excite",
+                              "marths-excite: band-limited random excitation in place of numsub (marths sysid)",
+                              marths::sysid::run);
 }

@@ -98,6 +98,31 @@ def assert_at_rest_smoothly(tc, rec, label):
     tc.assertLess(np.abs(c[-1]).max(), 1e-12, f"{label}: not at rest: {c[-1]}")
 
 
+def assert_contiguous(tc, rec):
+    """Every sample up to the end (or the fault) is in the record: no gap in
+    the index of any loop topic."""
+    for topic, index in lib.LOOP_TOPICS.items():
+        tc.assertTrue(lib.contiguous(rec[topic][index]), topic)
+
+
+def kill_mid_test(tc, name, domain, service, *sets, hold=False, **kw):
+    """Starts the example, SIGKILLs `service` once numsub has answered step
+    1000 (after a hold first, if asked), and returns the summary, the record
+    and the launcher's output; the run must fail."""
+    out = lib.fresh_dir(name)
+    run = lib.start_run(out, domain, *sets, **kw)
+    pid = lib.wait_for_child(run, f"marths-{service}")
+    wait_for_step(out, run, 1000)
+    if hold:
+        h = ctl(out, "hold")
+        tc.assertEqual(h.returncode, 0, h.stdout + h.stderr)
+        time.sleep(1.0)
+    os.kill(pid, signal.SIGKILL)
+    output, _ = run.communicate(timeout=150)
+    tc.assertNotEqual(run.returncode, 0, output)
+    return lib.summary(out), lib.load_record(os.path.join(out, "record.mat")), output
+
+
 class Faults(unittest.TestCase):
     def test_hold_then_resume_keeps_the_result(self):
         plain = lib.fresh_dir("faults_plain")
@@ -147,8 +172,7 @@ class Faults(unittest.TestCase):
         self.assertIn("held", ph)
         self.assertEqual(ph[ph.index("held") + 1], "running", ph)
         self.assertEqual(ph[-1], "done", ph)
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rh[topic][index]), topic)
+        assert_contiguous(self, rh)
         cp, ch = commands(rp), commands(rh)
         # Held at rest on the path: a long run of identical commands.
         d = np.abs(np.diff(ch, axis=0)).max(axis=1)
@@ -185,23 +209,14 @@ class Faults(unittest.TestCase):
         v = np.abs(np.diff(c, axis=0)).max() / DT
         self.assertLess(v, 0.2, v)
         assert_at_rest_smoothly(self, rec, "abort")
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rec[topic][index]), topic)
+        assert_contiguous(self, rec)
 
     def test_numsub_killed(self):
-        out = lib.fresh_dir("faults_numsub_killed")
-        run = lib.start_run(out, 88)
-        numsub = lib.wait_for_child(run, "marths-numsub")
-        wait_for_step(out, run, 1000)
-        os.kill(numsub, signal.SIGKILL)
-        output, _ = run.communicate(timeout=150)
-        self.assertNotEqual(run.returncode, 0, output)
-        s = lib.summary(out)
+        s, rec, output = kill_mid_test(self, "faults_numsub_killed", 88, "numsub")
         lost = [e for e in events(s, "peer_lost") if e["source"] == "controller"]
         self.assertTrue(lost, output)
         self.assertIn("numsub gone", lost[0]["message"])
         self.assertIn("liveliness", lost[0]["message"])
-        rec = lib.load_record(os.path.join(out, "record.mat"))
         # Held at once: the controller followed every Target it had to its
         # end (lockstep: it then waits, commanding nothing, the plant still)
         # and from there stops and ramps; nothing past the last target.
@@ -217,28 +232,20 @@ class Faults(unittest.TestCase):
         assert_at_rest_smoothly(self, rec, "numsub killed")
         self.assertEqual(phases(rec)[-1], "aborted")
         # Every sample up to the fault is in the record.
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rec[topic][index]), topic)
+        assert_contiguous(self, rec)
         self.assertEqual(s["recorder"]["exit_code"], 0, output)
 
     def test_controller_killed(self):
         # Realtime: the plant runs its own clock and must hold position by
         # itself when the commands stop.
-        out = lib.fresh_dir("faults_controller_killed")
-        run = lib.start_run(out, 89, "rates.control=2048", "controller.target_late_hold=60s",
-                            "qos.step_timeout=2s", mode="realtime", duration=4)
-        controller = lib.wait_for_child(run, "marths-controller")
-        wait_for_step(out, run, 1000)
-        os.kill(controller, signal.SIGKILL)
-        output, _ = run.communicate(timeout=150)
-        self.assertNotEqual(run.returncode, 0, output)
-        s = lib.summary(out)
+        s, rec, output = kill_mid_test(self, "faults_controller_killed", 89, "controller", "rates.control=2048",
+                                       "controller.target_late_hold=60s", "qos.step_timeout=2s", mode="realtime",
+                                       duration=4)
         plant_lost = [e for e in events(s, "peer_lost") if e["source"] == "plant"]
         self.assertTrue(plant_lost, output)
         self.assertIn("controller is gone", plant_lost[0]["message"])
         numsub_lost = [e for e in events(s, "peer_lost") if e["source"] == "numsub"]
         self.assertTrue(numsub_lost, output)
-        rec = lib.load_record(os.path.join(out, "record.mat"))
         last_cmd_tick = int(rec["ActuatorCommand"]["tick"][-1])
         last_cmd = commands(rec)[-1]
         daq = rec["DaqSample"]
@@ -250,44 +257,23 @@ class Faults(unittest.TestCase):
         held = stroke[np.flatnonzero(after)[512:]]
         self.assertLess(np.abs(held - last_cmd).max(), 2e-4, np.abs(held - last_cmd).max())
         self.assertLess(np.ptp(held, axis=0).max(), 1e-4)
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rec[topic][index]), topic)
+        assert_contiguous(self, rec)
 
     def test_plant_killed(self):
-        out = lib.fresh_dir("faults_plant_killed")
-        run = lib.start_run(out, 90)
-        plant = lib.wait_for_child(run, "marths-plant")
-        wait_for_step(out, run, 1000)
-        os.kill(plant, signal.SIGKILL)
-        output, _ = run.communicate(timeout=150)
-        self.assertNotEqual(run.returncode, 0, output)
-        s = lib.summary(out)
+        s, rec, output = kill_mid_test(self, "faults_plant_killed", 90, "plant")
         lost = [e for e in events(s, "peer_lost") if e["source"] == "controller"]
         self.assertTrue(lost, output)
         self.assertIn("the plant gone", lost[0]["message"])
         # numsub stops on the controller's ABORTED, not on a timeout of its own.
         self.assertEqual(s["services"]["numsub"]["exit_code"], 3, output)
         self.assertTrue([e for e in events(s, "aborted") if e["source"] == "numsub"], output)
-        rec = lib.load_record(os.path.join(out, "record.mat"))
         self.assertEqual(phases(rec)[-1], "aborted")
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rec[topic][index]), topic)
+        assert_contiguous(self, rec)
 
     def test_numsub_killed_while_held(self):
         # No restart into a running test: a service lost while held aborts
         # it cleanly, from rest, with the ramp's bounds.
-        out = lib.fresh_dir("faults_killed_held")
-        run = lib.start_run(out, 91, duration=8)
-        numsub = lib.wait_for_child(run, "marths-numsub")
-        wait_for_step(out, run, 1000)
-        h = ctl(out, "hold")
-        self.assertEqual(h.returncode, 0, h.stdout + h.stderr)
-        time.sleep(1.0)
-        os.kill(numsub, signal.SIGKILL)
-        output, _ = run.communicate(timeout=150)
-        self.assertNotEqual(run.returncode, 0, output)
-        s = lib.summary(out)
-        rec = lib.load_record(os.path.join(out, "record.mat"))
+        s, rec, output = kill_mid_test(self, "faults_killed_held", 91, "numsub", hold=True, duration=8)
         ph = phases(rec)
         self.assertIn("held", ph)
         self.assertEqual(ph[-2:], ["ramp-down", "aborted"], ph)
@@ -295,8 +281,7 @@ class Faults(unittest.TestCase):
         self.assertTrue([e for e in s["events"] if e["source"] == "controller" and e["code"] in
                          ("aborted", "peer_lost")], output)
         assert_at_rest_smoothly(self, rec, "killed while held")
-        for topic, index in lib.LOOP_TOPICS.items():
-            self.assertTrue(lib.contiguous(rec[topic][index]), topic)
+        assert_contiguous(self, rec)
 
     def test_bad_samples_are_refused(self):
         # First a command past the velocity limit (3 mm/s; the example moves
