@@ -107,9 +107,13 @@ struct TestDefinition {
     std::vector<Element> elements;
 
     struct Integrator {
-      std::string method = "erk4";        // erk4 | sdirk2 | esdirk3
-      std::string linear_solver = "klu";  // dense | klu | schur (implicit methods)
-      int newton_iterations = 3;
+      std::string method = "erk4";        // erk4 | sdirk2 | esdirk3 | newmark | cvode
+      std::string linear_solver = "klu";  // dense | klu | schur (sdirk2, esdirk3); dense | klu (cvode)
+      int newton_iterations = 3;          // sdirk2, esdirk3, newmark
+      // cvode (offline reference, lockstep only): CVODE BDF's tolerances;
+      // atol for displacements, rotations and Bouc-Wen z (m, rad), atol_velocity
+      // for velocities (m/s, rad/s).
+      double rtol = 1e-10, atol = 1e-13, atol_velocity = 1e-12;
     } integrator;
 
     // One experimental interface per site: x_cart = T u(dofs).

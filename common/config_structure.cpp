@@ -232,20 +232,48 @@ void parse_elements(Fields& top, Structure& s) {
 void parse_integrator(Fields& top, Structure& s) {
   Fields f = top.sub("integrator");
   Structure::Integrator& in = s.integrator;
-  in.method = f.text("method", "erk4", {"erk4", "sdirk2", "esdirk3"});
+  in.method = f.text("method", "erk4", {"erk4", "sdirk2", "esdirk3", "newmark", "cvode"});
+  const bool rk_implicit = in.method == "sdirk2" || in.method == "esdirk3";
   in.linear_solver = f.text("linear_solver", "klu", {"dense", "klu", "schur"});
   in.newton_iterations = static_cast<int>(f.integer("newton_iterations", 3, 1, 50));
+  in.rtol = f.number("rtol", in.rtol, "number", 1e-14, 1e-3);
+  in.atol = f.number("atol", in.atol, "number", 0.0, 1.0, true);
+  in.atol_velocity = f.number("atol_velocity", in.atol_velocity, "number", 0.0, 1.0, true);
   if (in.method == "erk4" && (f.has("linear_solver") || f.has("newton_iterations"))) {
     f.fail(f.field("method"), "erk4 is explicit: linear_solver and newton_iterations apply to sdirk2 and esdirk3",
            f.raw("method"));
+  }
+  if (in.method == "newmark" && f.has("linear_solver")) {
+    f.fail(f.field("linear_solver"),
+           "newmark factors M 4/dt^2 + C 2/dt + K itself (sparse LDL^T); linear_solver applies to sdirk2, esdirk3 "
+           "and cvode",
+           f.raw("linear_solver"));
+  }
+  if (in.method == "cvode" && f.has("newton_iterations")) {
+    f.fail(f.field("newton_iterations"),
+           "cvode chooses its own steps and iterations from rtol and atol; newton_iterations applies to the "
+           "fixed-step methods",
+           f.raw("newton_iterations"));
+  }
+  for (const char* key : {"rtol", "atol", "atol_velocity"}) {
+    if (in.method != "cvode" && f.has(key)) {
+      f.fail(f.field(key),
+             fmt::format("sets CVODE's tolerances (method: cvode, the offline reference); {} is fixed-step", in.method),
+             f.raw(key));
+    }
+  }
+  if (in.method == "cvode" && in.linear_solver == "schur") {
+    f.fail(f.field("linear_solver"), "schur is for sdirk2 and esdirk3; cvode takes dense or klu",
+           f.raw("linear_solver"));
   }
   if (in.linear_solver == "schur" && !s.elements.empty()) {
     f.fail(f.field("linear_solver"), "schur condenses linear models only; with elements use dense or klu",
            f.raw("linear_solver"));
   }
-  if (in.linear_solver == "dense" && in.method != "erk4" && 2 * s.dofs > 4000) {
-    f.fail(f.field("linear_solver"), fmt::format("dense is limited to 4000 states ({} DOFs give {}); use klu or schur",
-                                                 s.dofs, 2 * s.dofs), f.raw("linear_solver"));
+  if (in.linear_solver == "dense" && (rk_implicit || in.method == "cvode") && 2 * s.dofs > 4000) {
+    f.fail(f.field("linear_solver"), fmt::format("dense is limited to 4000 states ({} DOFs give {}); use klu{}",
+                                                 s.dofs, 2 * s.dofs, rk_implicit ? " or schur" : ""),
+           f.raw("linear_solver"));
   }
   f.finish();
 }

@@ -56,6 +56,7 @@ int run(const RunOptions& o) {
   }
   const TestDefinition t = load_test(o.test, sets);
   const Mode mode = parse_mode(o.mode);
+  check_mode_allowed(t, mode);
   // Check the record here, before any service starts, so a bad file is
   // reported once and clearly.
   const GroundMotion gm = load_ground_motion(t.ground_motion.file, t.ground_motion.scale);

@@ -10,6 +10,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunmatrix/sunmatrix_sparse.h>
 
+#include <Eigen/LU>
 #include <Eigen/SparseCholesky>
 
 #include <cmath>
@@ -611,6 +612,252 @@ struct SchurSolver {
   }
 };
 
+// Newmark average acceleration (beta 1/4, gamma 1/2: the trapezoidal rule on
+// [u; u']), outside ARKODE: with M a0 taken from equilibrium at t_n with this
+// step's inputs, the step is
+//   Keff du + U (f(d1) + f(d0)) = F0 + F1 + (4/dt) M v0 - 2 K u0,
+//   Keff = 4/dt^2 M + 2/dt C + K,  v1 = 2/dt du - v0,
+// U: incidence of the m nonlinear elements (d = U^T u), f their forces. Keff
+// is constant, factored once (sparse LDL^T); a linear model costs one
+// triangular solve and one SpMV per step. With elements, du = x0 - W f1
+// (x0 = Keff^-1 (rhs - U f0), W = Keff^-1 U precomputed), so the nonlinear
+// equations condense exactly onto the m deformations,
+//   h(d1) = d1 - d0 - U^T x0 + S f(d1) = 0,  S = U^T W  (m x m),
+// solved by full Newton (J = I + S diag(df/dd)) without any further sparse
+// solve. Bouc-Wen z and E_h are integrated with the same trapezoidal rule
+// (a scalar Newton per element at each d1); bilinear by return mapping.
+struct NewmarkSolver {
+  Eigen::Index n = 0, m = 0, nbl = 0;
+  double dt = 0.0, cv = 0.0, cm = 0.0;
+  bool lumped = true;
+  SparseMat k2, mass_cm, b2;  // 2 K, (4/dt) M (not lumped), 2 B
+  Eigen::VectorXd mdiag;
+  Eigen::MatrixXd miota;  // M iota, n x 3
+  Eigen::SimplicialLDLT<SparseMat, Eigen::Lower> ldlt;
+  Eigen::VectorXd dinv, rhs, tmp, x0, du, rvec;
+  std::vector<DofPair> pairs;  // bilinear first, then Bouc-Wen
+  Eigen::MatrixXd W, S, J;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  // Per element (index e): deformation and rate at t_n, forces, Bouc-Wen z at
+  // t_n, its rate and its trial value at t_n+1.
+  Eigen::VectorXd d0, ddot0, f0, c0, d1, f1, kt, h, delta, zstart, zd0, z1;
+  int max_iter = 3;
+  double rtol = 1e-4, atol = 1e-7;
+  long newton = 0, solves = 0;
+  // Scalar Newton for Bouc-Wen's trapezoidal z update: a bound on its
+  // iterations (quadratic convergence, the first guess is within one step's
+  // change of z).
+  static constexpr int kZIterations = 30;
+
+  void init(const Structure& s, const NonlinearElements& el, double dt_, const IntegratorOptions& o) {
+    n = s.dofs();
+    dt = dt_;
+    cv = 2.0 / dt;
+    cm = 4.0 / dt;
+    max_iter = o.newton_iterations;
+    rtol = o.rtol;
+    atol = o.atol_u;
+    auto sym = [](const SparseMat& a, const char* name) {
+      if ((SparseMat(a.transpose()) - a).norm() > 1e-12 * (a.norm() + 1.0)) {
+        throw std::invalid_argument(std::string("IntegratorOptions: method = newmark factors "
+                                                "M 4/dt^2 + C 2/dt + K as LDL^T and needs a symmetric ") +
+                                    name);
+      }
+    };
+    sym(s.M, "M");
+    sym(s.C, "C");
+    sym(s.K, "K");
+    lumped = s.lumped_mass();
+    k2 = 2.0 * s.K;
+    k2.makeCompressed();
+    if (lumped) {
+      mdiag = cm * s.M.diagonal();
+    } else {
+      mass_cm = cm * s.M;
+      mass_cm.makeCompressed();
+    }
+    b2 = 2.0 * boundary_matrix(s);
+    b2.makeCompressed();
+    miota = s.M * s.iota;
+    SparseMat keff = (4.0 / (dt * dt)) * s.M + (2.0 / dt) * s.C + s.K;
+    keff.makeCompressed();
+    ldlt.compute(keff);
+    if (ldlt.info() != Eigen::Success) {
+      throw std::invalid_argument(
+          "IntegratorOptions: method = newmark: M 4/dt^2 + C 2/dt + K is not positive definite "
+          "(its LDL^T failed); check M, C and K");
+    }
+    dinv = ldlt.vectorD().cwiseInverse();
+    rhs = Eigen::VectorXd::Zero(n);
+    tmp = Eigen::VectorXd::Zero(n);
+    x0 = Eigen::VectorXd::Zero(n);
+    du = Eigen::VectorXd::Zero(n);
+    rvec = Eigen::VectorXd::Zero(b2.cols());
+    nbl = static_cast<Eigen::Index>(el.bilinear.size());
+    for (const auto& e : el.bilinear) pairs.push_back(e.dofs());
+    for (const auto& e : el.bouc_wen) pairs.push_back(e.dofs());
+    m = static_cast<Eigen::Index>(pairs.size());
+    if (m == 0) return;
+    // W is dense n x m: refuse sizes whose W would not fit sensibly in memory.
+    if (static_cast<double>(n) * static_cast<double>(m) > 2.5e7) {
+      throw std::invalid_argument("IntegratorOptions: method = newmark keeps an n x m matrix for " +
+                                  std::to_string(m) + " nonlinear elements on " + std::to_string(n) +
+                                  " DOFs (n m = " + num(static_cast<double>(n) * static_cast<double>(m)) +
+                                  ", limit 2.5e7)");
+    }
+    W = Eigen::MatrixXd::Zero(n, m);
+    for (Eigen::Index e = 0; e < m; ++e) {
+      rhs.setZero();
+      rhs(pairs[static_cast<std::size_t>(e)].i) = 1.0;
+      if (pairs[static_cast<std::size_t>(e)].j >= 0) rhs(pairs[static_cast<std::size_t>(e)].j) = -1.0;
+      solve(rhs, x0);
+      W.col(e) = x0;
+    }
+    S = Eigen::MatrixXd::Zero(m, m);
+    for (Eigen::Index e = 0; e < m; ++e) S.row(e) = rel_row(e);
+    J = Eigen::MatrixXd::Identity(m, m);
+    lu = Eigen::PartialPivLU<Eigen::MatrixXd>(m);
+    lu.compute(J);
+    solves = 0;  // W's m solves are set-up, not steps
+    for (Eigen::VectorXd* v : {&d0, &ddot0, &f0, &c0, &d1, &f1, &kt, &h, &delta, &z1, &zd0, &zstart})
+      *v = Eigen::VectorXd::Zero(m);
+  }
+
+  // Row e of U^T W: the deformation of element e for unit forces.
+  Eigen::RowVectorXd rel_row(Eigen::Index e) const {
+    const DofPair& p = pairs[static_cast<std::size_t>(e)];
+    Eigen::RowVectorXd r = W.row(p.i);
+    if (p.j >= 0) r -= W.row(p.j);
+    return r;
+  }
+
+  double rel(const double* u, Eigen::Index e) const {
+    const DofPair& p = pairs[static_cast<std::size_t>(e)];
+    return p.j >= 0 ? u[p.i] - u[p.j] : u[p.i];
+  }
+
+  // x = Keff^-1 b, allocation-free (see SchurSolver::solve).
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+    tmp.noalias() = ldlt.permutationP() * b;
+    ldlt.matrixL().solveInPlace(tmp);
+    tmp.array() *= dinv.array();
+    ldlt.matrixU().solveInPlace(tmp);
+    x.noalias() = ldlt.permutationPinv() * tmp;
+    ++solves;
+  }
+
+  // Force and tangent of element e at deformation d (Bouc-Wen: with its z
+  // integrated over the step to d). false if Bouc-Wen's z did not converge.
+  bool element(const NonlinearElements& el, Eigen::Index e, double d, double& f, double& t) {
+    if (e < nbl) {
+      const auto r = el.bilinear[static_cast<std::size_t>(e)].trial(d);
+      f = r.force;
+      t = r.tangent;
+      return true;
+    }
+    const auto kb = static_cast<std::size_t>(e - nbl);
+    const BoucWenElement& w = el.bouc_wen[kb];
+    const double ddot1 = cv * (d - d0(e)) - ddot0(e);
+    const double za = zstart(e);
+    // z = za + dt/2 (zd0 + zdot(ddot1, z))
+    double z = za + 0.5 * dt * (zd0(e) + w.zdot(ddot1, za));
+    bool ok = false;
+    for (int it = 0; it < kZIterations; ++it) {
+      const double g = z - za - 0.5 * dt * (zd0(e) + w.zdot(ddot1, z));
+      const double dg = 1.0 - 0.5 * dt * w.dzdot_dz(ddot1, z);
+      const double step = g / dg;
+      z -= step;
+      if (std::abs(step) <= 1e-13 * (std::abs(z) + w.z_ultimate())) {
+        ok = true;
+        break;
+      }
+    }
+    const auto& p = w.params();
+    const double gzv = w.dzdot_dddot(ddot1, z), gzz = w.dzdot_dz(ddot1, z);
+    z1(e) = z;
+    f = w.force(d, z);
+    t = p.alpha * p.k0 + (1.0 - p.alpha) * p.k0 * gzv / (1.0 - 0.5 * dt * gzz);
+    return ok && std::isfinite(f);
+  }
+
+  // One step on y = [u; v; z; E_h]; y is only written on success.
+  bool step(Core& c, NonlinearElements& el, const Vec3& ag0, const Vec3& ag1,
+            std::span<const Vec6> r_e, double* y) noexcept {
+    double* u0 = y;
+    double* v0 = y + n;
+    Eigen::Map<Eigen::VectorXd> u(u0, n), v(v0, n);
+    for (std::size_t kf = 0; kf < r_e.size(); ++kf)
+      for (std::size_t q = 0; q < 6; ++q) rvec(static_cast<Eigen::Index>(6 * kf + q)) = r_e[kf][q];
+    const Eigen::Vector3d ag(ag0[0] + ag1[0], ag0[1] + ag1[1], ag0[2] + ag1[2]);
+    rhs.noalias() = -miota * ag;
+    if (rvec.size() > 0) rhs.noalias() -= b2 * rvec;
+    if (lumped) {
+      rhs.array() += mdiag.array() * v.array();
+    } else {
+      rhs.noalias() += mass_cm * v;
+    }
+    rhs.noalias() -= k2 * u;
+    if (m == 0) {
+      solve(rhs, du);
+    } else {
+      for (Eigen::Index e = 0; e < m; ++e) {
+        d0(e) = rel(u0, e);
+        ddot0(e) = rel(v0, e);
+        if (e < nbl) {
+          f0(e) = el.bilinear[static_cast<std::size_t>(e)].trial(d0(e)).force;
+        } else {
+          const auto kb = static_cast<std::size_t>(e - nbl);
+          const double z = y[c.zi(kb)];
+          zstart(e) = z;
+          zd0(e) = el.bouc_wen[kb].zdot(ddot0(e), z);
+          f0(e) = el.bouc_wen[kb].force(d0(e), z);
+        }
+        const DofPair& p = pairs[static_cast<std::size_t>(e)];
+        rhs(p.i) -= f0(e);
+        if (p.j >= 0) rhs(p.j) += f0(e);
+      }
+      solve(rhs, x0);
+      for (Eigen::Index e = 0; e < m; ++e) c0(e) = d0(e) + rel(x0.data(), e);
+      // First guess: the forces of the step's start.
+      d1.noalias() = c0 - S * f0;
+      bool converged = false;
+      for (int it = 0; it < max_iter && !converged; ++it) {
+        ++newton;
+        for (Eigen::Index e = 0; e < m; ++e) {
+          if (!element(el, e, d1(e), f1(e), kt(e))) return false;
+        }
+        h.noalias() = d1 - c0;
+        h.noalias() += S * f1;
+        J = S * kt.asDiagonal();
+        J.diagonal().array() += 1.0;
+        lu.compute(J);
+        delta.noalias() = lu.solve(h);
+        d1 -= delta;
+        converged = true;
+        for (Eigen::Index e = 0; e < m; ++e)
+          if (!(std::abs(delta(e)) <= rtol * std::abs(d1(e)) + atol)) converged = false;
+      }
+      if (!converged) return false;
+      for (Eigen::Index e = 0; e < m; ++e) {
+        if (!element(el, e, d1(e), f1(e), kt(e))) return false;
+      }
+      du.noalias() = x0 - W * f1;
+    }
+    if (!du.allFinite()) return false;
+    u += du;
+    v = cv * du - v;
+    for (Eigen::Index e = nbl; e < m; ++e) {
+      const auto kb = static_cast<std::size_t>(e - nbl);
+      const BoucWenElement& w = el.bouc_wen[kb];
+      const double ddot1 = rel(v0, e);
+      const double z0 = zstart(e);
+      y[c.zi(kb)] = z1(e);
+      y[c.ei(kb)] += 0.5 * dt * (w.dissipation_rate(ddot0(e), z0) + w.dissipation_rate(ddot1, z1(e)));
+    }
+    return true;
+  }
+};
+
 // ARKODE prints failures to stderr by default; the RT path must not log, and a
 // failed step is reported through StepStatus. Keep the last message in a fixed
 // buffer for the non-RT side to read.
@@ -633,7 +880,7 @@ struct StructuralIntegrator::Impl {
   Core core;
   IntegratorOptions opt;
   double dt;
-  bool erk;
+  bool erk, nm;
   long count = 0, not_converged = 0;
   double t = 0.0;
 
@@ -643,11 +890,13 @@ struct StructuralIntegrator::Impl {
   SUNLinearSolver LS_inner = nullptr, LS = nullptr;
   CachedSolver cache;
   SchurSolver schur;
+  NewmarkSolver newmark;
   ErrorSink errors;
   void* mem = nullptr;
 
   Impl(const Structure& s, NonlinearElements el, double dt_, IntegratorOptions o)
-      : core(s, std::move(el), dt_, false), opt(o), dt(dt_), erk(o.method == Method::erk4) {}
+      : core(s, std::move(el), dt_, false), opt(o), dt(dt_), erk(o.method == Method::erk4),
+        nm(o.method == Method::newmark) {}
 
   ~Impl() {
     if (mem != nullptr) {
@@ -692,7 +941,10 @@ StructuralIntegrator::StructuralIntegrator(const Structure& structure, Nonlinear
                                   ", must be positive");
     }
   }
-  if (!s.erk) {
+  if (s.nm) {
+    // Unconditionally stable, its own solver: nothing to check here (init()
+    // checks symmetry and definiteness).
+  } else if (!s.erk) {
     if (o.linear_solver == LinearSolverKind::schur && !c.el.empty()) {
       throw std::invalid_argument(
           "IntegratorOptions: linear_solver = schur is for linear structures; this model has "
@@ -735,6 +987,10 @@ StructuralIntegrator::StructuralIntegrator(const Structure& structure, Nonlinear
     check(ERKStepSetFixedStep(s.mem, dt), "ERKStepSetFixedStep");
     check(ERKStepSetUserData(s.mem, &c), "ERKStepSetUserData");
     check(ERKStepSetErrHandlerFn(s.mem, &ErrorSink::handler, &s.errors), "ERKStepSetErrHandlerFn");
+    return;
+  }
+  if (s.nm) {
+    s.newmark.init(structure, c.el, dt, o);
     return;
   }
   s.atol = not_null(N_VNew_Serial(N, s.ctx), "N_VNew_Serial");
@@ -785,7 +1041,15 @@ StepStatus StructuralIntegrator::step(const Vec3& ag0, const Vec3& ag1,
   require_finite_inputs("StructuralIntegrator::step", ag0, ag1, r_e, c.interfaces.size());
   c.set_inputs(ag0, ag1, r_e, s.t);
   double tret = 0.0;
-  if (s.erk) {
+  if (s.nm) {
+    if (!s.newmark.step(c, c.el, ag0, ag1, r_e, N_VGetArrayPointer(s.y))) {
+      std::snprintf(s.errors.last, sizeof s.errors.last,
+                    "newmark: the elements' Newton did not converge within %d iterations",
+                    s.opt.newton_iterations);
+      ++s.not_converged;
+      return StepStatus::not_converged;
+    }
+  } else if (s.erk) {
     // ERKStep would reuse f(t_n+1, y_n+1), computed with the previous r_E, as
     // this step's first stage; the reset makes it see this step's inputs.
     check(ERKStepReset(s.mem, s.t, s.y), "ERKStepReset");
@@ -941,6 +1205,13 @@ IntegratorStats StructuralIntegrator::stats() const {
   const Impl& s = *impl_;
   IntegratorStats st;
   st.not_converged = s.not_converged;
+  if (s.nm) {
+    st.steps = s.count;
+    st.newton_iters = s.newmark.newton;
+    st.linear_solves = s.newmark.solves;
+    st.factorisations = 1;
+    return st;
+  }
   if (s.erk) {
     check(ERKStepGetNumSteps(s.mem, &st.steps), "ERKStepGetNumSteps");
     check(ERKStepGetNumRhsEvals(s.mem, &st.rhs_evals), "ERKStepGetNumRhsEvals");
@@ -954,6 +1225,7 @@ IntegratorStats StructuralIntegrator::stats() const {
         "ARKStepGetNumNonlinSolvConvFails");
   check(ARKStepGetNumJacEvals(s.mem, &st.jac_evals), "ARKStepGetNumJacEvals");
   check(ARKStepGetNumLinSolvSetups(s.mem, &st.lin_setups), "ARKStepGetNumLinSolvSetups");
+  st.linear_solves = st.newton_iters;  // direct solvers: one solve per Newton iteration
   st.factorisations = s.cache.factorisations + s.schur.factorisations;
   return st;
 }
@@ -973,9 +1245,11 @@ struct CvodeReference::Impl {
   SUNMatrix A = nullptr;
   SUNLinearSolver LS = nullptr;
   void* mem = nullptr;
+  std::vector<double> ydot;  // boundary(): the RHS at the current state
 
   Impl(const Structure& s, NonlinearElements el, double dt_, CvodeOptions o)
-      : core(s, std::move(el), dt_, true), opt(o), dt(dt_) {}
+      : core(s, std::move(el), dt_, true), opt(o), dt(dt_),
+        ydot(static_cast<std::size_t>(core.N), 0.0) {}
   ~Impl() {
     if (mem != nullptr) CVodeFree(&mem);
     if (LS != nullptr) SUNLinSolFree(LS);
@@ -1052,5 +1326,33 @@ Eigen::Map<const Eigen::VectorXd> CvodeReference::velocity() const {
   return {N_VGetArrayPointer(impl_->y) + impl_->core.n, impl_->core.n};
 }
 long CvodeReference::internal_steps() const { return impl_->internal; }
+
+void CvodeReference::boundary(std::size_t interface, const Vec3& ag, std::span<const Vec6> r_e,
+                              Vec6& x, Vec6& v, Vec6& a) {
+  Impl& s = *impl_;
+  Core& c = s.core;
+  if (interface >= c.interfaces.size()) {
+    throw std::invalid_argument("CvodeReference::boundary: interface = " +
+                                std::to_string(interface) + ", model has " +
+                                std::to_string(c.interfaces.size()));
+  }
+  require_finite_inputs("CvodeReference::boundary", ag, ag, r_e, c.interfaces.size());
+  c.set_inputs(ag, ag, r_e, s.t);
+  const double* y = N_VGetArrayPointer(s.y);
+  c.rhs(s.t, y, s.ydot.data());
+  const Interface& itf = c.interfaces[interface];
+  for (std::size_t k = 0; k < 6; ++k) {
+    double xs = 0.0, vs = 0.0, as = 0.0;
+    for (std::size_t b = 0; b < itf.dofs.size(); ++b) {
+      const double tkb = itf.T(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(b));
+      xs += tkb * y[itf.dofs[b]];
+      vs += tkb * y[c.n + itf.dofs[b]];
+      as += tkb * s.ydot[static_cast<std::size_t>(c.n + itf.dofs[b])];
+    }
+    x[k] = xs;
+    v[k] = vs;
+    a[k] = as;
+  }
+}
 
 }  // namespace marths::numsub

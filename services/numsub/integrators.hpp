@@ -3,6 +3,10 @@
 //   - ERK:  ARKODE ERKStep, 4th order explicit (cheap per step, conditionally stable)
 //   - DIRK: ARKODE ARKStep, SDIRK 2 or ESDIRK 3, Newton with a fixed maximum of
 //           iterations and a dense or KLU (sparse) linear solver
+//   - Newmark: average acceleration (trapezoidal rule), not ARKODE: one sparse
+//           LDL^T of M 4/dt^2 + C 2/dt + K factored once, one triangular solve
+//           per step; nonlinear elements by exact Newton condensed onto the
+//           elements' deformations (m unknowns, see integrators.cpp)
 //   - CvodeReference: CVODE BDF at tight rtol/atol, offline reference responses.
 // First-order form y = [u; u'; z (Bouc-Wen); E_h (Bouc-Wen dissipation)]:
 //   u'' = M^-1 (-M iota a_g(t) - B r_E - C u' - K u - R_nl(u, u', z)).
@@ -25,7 +29,10 @@ namespace marths::numsub {
 
 using Vec3 = std::array<double, 3>;
 
-enum class Method { erk4, sdirk2, esdirk3 };
+// newmark: unconditionally stable, 2nd order, no numerical damping; the
+// linear_solver option does not apply (its own sparse LDL^T of the n x n
+// effective stiffness), newton_iterations bounds the element Newton.
+enum class Method { erk4, sdirk2, esdirk3, newmark };
 // dense: SUNDenseMatrix + SUNLinSol_Dense on the 2n(+) first-order system.
 // klu:   SUNSparseMatrix (CSC) + SUNLinSol_KLU on the same system.
 // schur: linear structures only (no nonlinear elements, symmetric M, C, K):
@@ -69,7 +76,8 @@ struct IntegratorOptions {
 struct IntegratorStats {
   long steps = 0;
   long rhs_evals = 0;
-  long newton_iters = 0;
+  long newton_iters = 0;      // newmark: Newton iterations on the elements' deformations
+  long linear_solves = 0;     // sparse solves with the n- or 2n-sized matrix
   long newton_conv_fails = 0;
   long jac_evals = 0;
   long lin_setups = 0;       // ARKODE's Newton-matrix rebuilds (every step, see step())
@@ -154,6 +162,10 @@ class CvodeReference {
   double time() const;
   Eigen::Map<const Eigen::VectorXd> displacement() const;
   Eigen::Map<const Eigen::VectorXd> velocity() const;
+  // Cartesian x, v, a of interface k at the current state (a from the
+  // equations of motion with the given inputs), as StructuralIntegrator's.
+  void boundary(std::size_t interface, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x,
+                Vec6& v, Vec6& a);
   long internal_steps() const;
 
  private:

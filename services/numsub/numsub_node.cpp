@@ -75,6 +75,32 @@ class GeneralModel final : public Model {
   std::size_t integ_interfaces_ = 0;
 };
 
+// The offline reference (integrator.method cvode, lockstep only).
+class CvodeModel final : public Model {
+ public:
+  CvodeModel(const ModelFromDefinition& m, double dt, std::size_t n_interfaces)
+      : integ_(m.structure, m.elements, dt, m.cvode_options), n_(n_interfaces) {}
+  std::size_t interfaces() const override { return n_; }
+  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
+    integ_.boundary(i, ag, r_e, x, v, a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    try {
+      integ_.step(ag0, ag1, r_e);
+    } catch (const std::exception& e) {  // CVODE's flag, named; offline, so no RT concern
+      failure_ = e.what();
+      return false;
+    }
+    return true;
+  }
+  std::string failure() const override { return failure_; }
+
+ private:
+  CvodeReference integ_;
+  std::size_t n_;
+  std::string failure_;
+};
+
 int run(Node& node) {
   const TestDefinition& t = node.test();
   std::vector<GroundMotion> records;
@@ -102,10 +128,15 @@ int run(Node& node) {
     sites = {t.site};
     node.log(fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m", m.M(0, 0), m.C(0, 0), m.K(0, 0)));
   } else {
+    check_mode_allowed(t, node.mode());
     const ModelFromDefinition m = model_from_definition(t);
-    auto g = std::make_unique<GeneralModel>(m, dt);
-    g->set_interfaces(m.sites.size());
-    model = std::move(g);
+    if (m.cvode) {
+      model = std::make_unique<CvodeModel>(m, dt, m.sites.size());
+    } else {
+      auto g = std::make_unique<GeneralModel>(m, dt);
+      g->set_interfaces(m.sites.size());
+      model = std::move(g);
+    }
     sites = m.sites;
     node.log(m.description);
   }
@@ -285,8 +316,10 @@ int run(Node& node) {
     const std::int64_t spent = monotonic_ns() - t0;
     if (!converged) {
       node.event(marths_SEVERITY_ERROR, "not_converged",
-                 fmt::format("step {} did not converge within {} Newton iterations: {}", k,
-                             s.integrator.newton_iterations, model->failure()),
+                 s.integrator.method == "cvode"
+                     ? fmt::format("step {}: CVODE failed: {}", k, model->failure())
+                     : fmt::format("step {} did not converge within {} Newton iterations: {}", k,
+                                   s.integrator.newton_iterations, model->failure()),
                  k);
       status = 6;
       break;

@@ -109,17 +109,32 @@ ModelFromDefinition model_from_definition(const TestDefinition& t) {
     throw std::runtime_error(fmt::format("{}: {}", where, e.what()));
   }
   const auto& in = s.integrator;
-  out.options.method = in.method == "erk4" ? Method::erk4 : in.method == "sdirk2" ? Method::sdirk2 : Method::esdirk3;
+  out.options.method = in.method == "erk4"      ? Method::erk4
+                       : in.method == "sdirk2"  ? Method::sdirk2
+                       : in.method == "esdirk3" ? Method::esdirk3
+                                                : Method::newmark;
   out.options.linear_solver = in.linear_solver == "dense" ? LinearSolverKind::dense
                               : in.linear_solver == "klu" ? LinearSolverKind::klu
                                                           : LinearSolverKind::schur;
   out.options.newton_iterations = in.newton_iterations;
+  out.cvode = in.method == "cvode";
+  out.cvode_options.rtol = in.rtol;
+  out.cvode_options.atol_u = in.atol;
+  out.cvode_options.atol_z = in.atol;
+  out.cvode_options.atol_v = in.atol_velocity;
+  out.cvode_options.linear_solver = out.options.linear_solver;
+  std::string how;
+  if (in.method == "sdirk2" || in.method == "esdirk3") {
+    how = fmt::format(" ({}, {} Newton iterations)", in.linear_solver, in.newton_iterations);
+  } else if (in.method == "newmark") {
+    how = fmt::format(" (average acceleration, sparse LDL^T, {} Newton iterations)", in.newton_iterations);
+  } else if (in.method == "cvode") {
+    how = fmt::format(" (offline reference: BDF, {}, rtol {:g}, atol {:g}, atol_velocity {:g})", in.linear_solver,
+                      in.rtol, in.atol, in.atol_velocity);
+  }
   out.description = fmt::format("{} with {} DOFs, {} damping, {} bilinear and {} Bouc-Wen elements, {} interface(s); {}{}",
                                 s.type, out.structure.dofs(), s.damping.type, out.elements.bilinear.size(),
-                                out.elements.bouc_wen.size(), out.sites.size(), in.method,
-                                in.method == "erk4" ? std::string()
-                                                    : fmt::format(" ({}, {} Newton iterations)", in.linear_solver,
-                                                                  in.newton_iterations));
+                                out.elements.bouc_wen.size(), out.sites.size(), in.method, how);
   return out;
 }
 

@@ -12,6 +12,10 @@ struct ModelFromDefinition {
   Structure structure;        // interfaces in the order of structure.interfaces
   NonlinearElements elements;
   IntegratorOptions options;
+  // integrator.method cvode: the offline reference (CvodeReference) instead
+  // of a fixed-step StructuralIntegrator; lockstep only.
+  bool cvode = false;
+  CvodeOptions cvode_options;
   std::vector<int> sites;     // site key of each interface
   std::string description;    // one line for the log
 };

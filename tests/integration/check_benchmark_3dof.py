@@ -22,7 +22,10 @@ Targets in timeseries.csv (x_target_0 = floor 1):
      Bound: normalised RMS difference (Eq. 5 form) <= 10 % (measured 6.6 %
      over 25 s with ke = 119 kN/m). And the check must see the specimen: the
      run differs from the structure without it by >= 12 % (measured 19 %).
-Usage: check_benchmark_3dof.py DIR MASS_MTX STIFF_MTX AT2 SCALE ZETA ME CE KE
+  3. With EXACT_BOUND (optional, tighter than 1e-6; for the offline CVODE
+     mode, integrator.method cvode): max |x - x_exact| <= EXACT_BOUND of the
+     peak as well.
+Usage: check_benchmark_3dof.py DIR MASS_MTX STIFF_MTX AT2 SCALE ZETA ME CE KE [EXACT_BOUND]
 """
 import json
 import sys
@@ -91,7 +94,7 @@ def simulate_rk4(M, C, K, b, g, n, ag, r, dt):
     return out
 
 
-def main(out, mass, stiff, at2, scale, zeta, me, ce, ke):
+def main(out, mass, stiff, at2, scale, zeta, me, ce, ke, exact_bound=None):
     M = scipy.io.mmread(mass).toarray()
     K = scipy.io.mmread(stiff).toarray()
     n = M.shape[0]
@@ -120,6 +123,8 @@ def main(out, mass, stiff, at2, scale, zeta, me, ce, ke):
     num_err = np.max(np.abs(x - ref)) / np.max(np.abs(ref))
     if not num_err <= 1e-6:
         errors.append(f"numerics: max error from the exact solution {num_err:.3e} of the peak > 1e-6")
+    if exact_bound is not None and not num_err <= exact_bound:
+        errors.append(f"numerics: max error from the exact solution {num_err:.3e} of the peak > {exact_bound:g}")
 
     Mh, Ch, Kh = M.copy(), C.copy(), K.copy()
     Mh[0, 0] += me
@@ -142,4 +147,4 @@ def main(out, mass, stiff, at2, scale, zeta, me, ce, ke):
 
 if __name__ == "__main__":
     a = sys.argv[1:]
-    sys.exit(main(a[0], a[1], a[2], a[3], *map(float, a[4:9])))
+    sys.exit(main(a[0], a[1], a[2], a[3], *map(float, a[4:10])))

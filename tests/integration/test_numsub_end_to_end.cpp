@@ -1,4 +1,5 @@
-// The general numerical substructure end to end over real DDS (domains 70-74):
+// The general numerical substructure end to end over real DDS (domains 70-74;
+// the offline CVODE mode 130):
 // the RTHS benchmark's 3-DOF frame with a first-story specimen, checked
 // against an independent scipy reference, and the same frame with two
 // experimental interfaces served to two controller+plant pairs.
@@ -93,6 +94,37 @@ TEST(NumsubEndToEnd, Benchmark3dofMatchesIndependentReference) {
   // The bounds and why: tests/integration/check_benchmark_3dof.py.
   const std::string check = "cd " + kSrc + " && /usr/bin/python3 tests/integration/check_benchmark_3dof.py " +
                             out.string() + kReferenceArgs;
+  EXPECT_EQ(std::system(check.c_str()), 0);
+  std::filesystem::remove_all(out);
+}
+
+// The offline reference mode: integrator.method cvode in lockstep, against the
+// same scipy matrix-exponential solution, with a bound 1e-7 of the peak
+// (measured 7.2e-8: CVODE restarts at every 1/1024 s output with rtol 1e-10,
+// its error accumulates over the 25 600 restarts; ERK4's bound is 1e-6). And
+// refused in realtime before any service starts, naming the field.
+TEST(NumsubEndToEnd, CvodeReferenceModeLockstepOnly) {
+  const auto out = fresh_dir("marths_numsub_cvode");
+  const std::string cvode = " --set structure.integrator.method=cvode";
+  const pid_t rt = spawn(kBin + "/marths run " + kExample + " --out " + out.string() +
+                             " --mode realtime --no-progress --no-recorder --set test.domain_id=130" + cvode,
+                         out / "realtime.log");
+  EXPECT_NE(wait_for(rt, std::chrono::seconds(30)), 0);
+  const std::string rlog = read_file(out / "realtime.log");
+  EXPECT_NE(rlog.find("structure.integrator.method: cvode is the offline reference mode"), std::string::npos) << rlog;
+  EXPECT_FALSE(std::filesystem::exists(out / "numsub.log")) << "a service started";
+  // lease 5 s: liveliness only, on a machine shared with other builds.
+  const pid_t p = spawn(kBin + "/marths run " + kExample + " --out " + out.string() +
+                            " --mode lockstep --no-progress --no-recorder --set test.domain_id=130"
+                            " --set test.duration=25 --set qos.lease=5" + kPatient + cvode,
+                        out / "run.log");
+  ASSERT_EQ(wait_for(p, std::chrono::seconds(200)), 0) << read_file(out / "run.log");
+  const std::string s = read_file(out / "summary.json");
+  EXPECT_EQ(number(s, "steps_completed"), 25 * 1024 + 1) << s;
+  EXPECT_NE(read_file(out / "numsub.log").find("cvode (offline reference: BDF"), std::string::npos)
+      << read_file(out / "numsub.log");
+  const std::string check = "cd " + kSrc + " && /usr/bin/python3 tests/integration/check_benchmark_3dof.py " +
+                            out.string() + kReferenceArgs + " 1e-7";
   EXPECT_EQ(std::system(check.c_str()), 0);
   std::filesystem::remove_all(out);
 }

@@ -2,6 +2,7 @@
 // elements, integrator, interfaces, three ground-motion components, and
 // errors that name the file:line, the field and the value.
 #include "common/config.hpp"
+#include "common/node.hpp"
 
 #include <gtest/gtest.h>
 
@@ -120,6 +121,39 @@ TEST(ConfigStructure, ShearBuildingElementsIntegrator) {
   EXPECT_EQ(s.integrator.newton_iterations, 4);
 }
 
+TEST(ConfigStructure, NewmarkAndCvodeIntegrators) {
+  const std::string head = "test: {name: t1}\n" + gm() +
+                           "structure:\n  type: shear_building\n  masses: [1 t, 1 t]\n  story_stiffness: 1 kN/mm\n"
+                           "  interfaces: [{site: 0, dofs: [0], cartesian: [x]}]\n";
+  {
+    TempYaml y(head + "  integrator: {method: newmark, newton_iterations: 6}\n");
+    const TestDefinition t = load_test(y.path());
+    EXPECT_EQ(t.structure.integrator.method, "newmark");
+    EXPECT_EQ(t.structure.integrator.newton_iterations, 6);
+  }
+  {
+    TempYaml y(head + "  integrator: {method: cvode, linear_solver: dense, rtol: 1e-9, atol: 1e-12, "
+                      "atol_velocity: 1e-11}\n");
+    const TestDefinition t = load_test(y.path());
+    EXPECT_EQ(t.structure.integrator.method, "cvode");
+    EXPECT_EQ(t.structure.integrator.linear_solver, "dense");
+    EXPECT_DOUBLE_EQ(t.structure.integrator.rtol, 1e-9);
+    EXPECT_DOUBLE_EQ(t.structure.integrator.atol, 1e-12);
+    EXPECT_DOUBLE_EQ(t.structure.integrator.atol_velocity, 1e-11);
+    // The offline reference is refused in realtime, naming the field.
+    try {
+      check_mode_allowed(t, Mode::realtime);
+      ADD_FAILURE() << "cvode accepted in realtime";
+    } catch (const ConfigError& e) {
+      const std::string w = e.what();
+      EXPECT_NE(w.find(y.path().string() + ": structure.integrator.method: cvode is the offline reference mode"),
+                std::string::npos) << w;
+      EXPECT_NE(w.find("--mode lockstep"), std::string::npos) << w;
+    }
+    EXPECT_NO_THROW(check_mode_allowed(t, Mode::lockstep));
+  }
+}
+
 TEST(ConfigStructure, ThreeGroundMotionComponents) {
   TempYaml y("test: {name: t1}\n"
              "ground_motion:\n"
@@ -188,7 +222,36 @@ TEST(ConfigStructure, ErrorsNameFileLineFieldAndValue) {
   }
   {
     auto [e, f] = err(base + "  integrator: {method: rk45}\n" + itf);
-    EXPECT_NE(e.find("structure.integrator.method: 'rk45' is not one of: erk4, sdirk2, esdirk3"), std::string::npos) << e;
+    EXPECT_NE(e.find("structure.integrator.method: 'rk45' is not one of: erk4, sdirk2, esdirk3, newmark, cvode"),
+              std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: newmark, linear_solver: klu}\n" + itf);
+    EXPECT_NE(e.find(":8: structure.integrator.linear_solver: newmark factors M 4/dt^2 + C 2/dt + K itself"),
+              std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: sdirk2, rtol: 1e-8}\n" + itf);
+    EXPECT_NE(e.find("structure.integrator.rtol: sets CVODE's tolerances (method: cvode, the offline reference); "
+                     "sdirk2 is fixed-step"),
+              std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: cvode, newton_iterations: 3}\n" + itf);
+    EXPECT_NE(e.find("structure.integrator.newton_iterations: cvode chooses its own steps"), std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: cvode, linear_solver: schur}\n" + itf);
+    EXPECT_NE(e.find("structure.integrator.linear_solver: schur is for sdirk2 and esdirk3; cvode takes dense or klu"),
+              std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: cvode, rtol: 0}\n" + itf);
+    EXPECT_NE(e.find("structure.integrator.rtol"), std::string::npos) << e;
+  }
+  {
+    auto [e, f] = err(base + "  integrator: {method: cvode, atol: -1e-9}\n" + itf);
+    EXPECT_NE(e.find("structure.integrator.atol"), std::string::npos) << e;
   }
   {
     auto [e, f] = err(base + "  damping: {type: rayleigh, ratio: 5 %}\n" + itf);

@@ -123,6 +123,8 @@ TEST(NumsubAlloc, StepAndBoundaryAllocateNothing) {
       {"sdirk2 dense hysteretic", Method::sdirk2, LinearSolverKind::dense, true},
       {"sdirk2 klu hysteretic", Method::sdirk2, LinearSolverKind::klu, true},
       {"esdirk3 klu hysteretic", Method::esdirk3, LinearSolverKind::klu, true},
+      {"newmark linear", Method::newmark, LinearSolverKind::klu, false},
+      {"newmark hysteretic", Method::newmark, LinearSolverKind::klu, true},
   };
   for (const Case& c : cases) {
     const long n = allocations_in_steps(c);

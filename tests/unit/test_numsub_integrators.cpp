@@ -189,6 +189,19 @@ TEST(NumsubIntegrators, ShearBuildingMatchesModalSuperposition) {
 }
 
 // The reference itself, on the linear case it can be checked against.
+// Newmark average acceleration (trapezoidal): 2nd order, no numerical
+// damping; its error is the period elongation (w dt)^2 / 12 of each mode, so
+// about half of SDIRK-2's. Measured first, bounds about 3x above.
+TEST(NumsubIntegrators, NewmarkMatchesModalSuperposition) {
+  const double b3 = linear_error(benchmark_case(), opts(Method::newmark, LinearSolverKind::klu));
+  const double sh = linear_error(shear_case(), opts(Method::newmark, LinearSolverKind::klu));
+  std::printf("newmark vs modal: benchmark 3-DOF %.3e, shear building %.3e\n", b3, sh);
+  RecordProperty("newmark_benchmark3dof", sci(b3));
+  RecordProperty("newmark_shear", sci(sh));
+  EXPECT_LT(b3, 3e-4);  // measured 1.15e-4
+  EXPECT_LT(sh, 3e-5);  // measured 6.8e-6
+}
+
 TEST(NumsubIntegrators, CvodeReferenceMatchesModalSuperposition) {
   const LinearCase lc = benchmark_case();
   CvodeReference ref(lc.s, {}, kDt, {});
@@ -315,6 +328,25 @@ TEST(NumsubIntegrators, BoucWen2DofMatchesCvode) {
   EXPECT_LT(erk.err_rel, 1e-4);  // measured 9.7e-6
 }
 
+// Newmark's nonlinear path (exact Newton on the elements' deformations, one
+// sparse solve per step): bilinear yield inside a step costs it the same
+// ~1st-order local error as the Runge-Kutta methods, Bouc-Wen keeps 2nd order.
+TEST(NumsubIntegrators, NewmarkHystereticMatchesCvode) {
+  IntegratorOptions o = opts(Method::newmark, LinearSolverKind::klu);
+  o.newton_iterations = 4;
+  const NlResult bl = run_vs_cvode(bilinear_sdof(), o, 4096);
+  const NlResult bw = run_vs_cvode(bouc_wen_2dof(), o, 4096);
+  std::printf("newmark vs CVODE: bilinear SDOF %.3e (E_h %.3f J), Bouc-Wen 2DOF %.3e (E_h %.3f J)\n",
+              bl.err_rel, bl.dissipated, bw.err_rel, bw.dissipated);
+  RecordProperty("newmark_bilinear", sci(bl.err_rel));
+  RecordProperty("newmark_bouc_wen", sci(bw.err_rel));
+  EXPECT_GT(bl.dissipated, 10.0);
+  EXPECT_GT(bw.dissipated, 10.0);
+  EXPECT_LT(bl.err_rel, 3e-4);  // measured 6.9e-5
+  EXPECT_LT(bw.err_rel, 1e-3);  // measured 2.9e-4
+  EXPECT_EQ(bl.not_converged + bw.not_converged, 0);
+}
+
 std::vector<double> el_centro() {
   std::ifstream in(std::filesystem::path(MARTHS_DATA_DIR) / "ground_motions" /
                    "elcentro_chopra_0p02s.csv");
@@ -385,6 +417,13 @@ TEST(NumsubIntegrators, EnergyBalanceBoucWenElCentro) {
   energy_balance(c, opts(Method::esdirk3, LinearSolverKind::klu), "bouc-wen");
 }
 
+TEST(NumsubIntegrators, EnergyBalanceNewmarkElCentro) {
+  IntegratorOptions o = opts(Method::newmark, LinearSolverKind::klu);
+  o.newton_iterations = 5;
+  energy_balance(bilinear_sdof(), o, "newmark bilinear");
+  energy_balance(bouc_wen_2dof(), o, "newmark bouc-wen");
+}
+
 // A Newton budget too small for the yield transition must be reported, with
 // the state held at the start of the step, not accepted.
 TEST(NumsubIntegrators, NewtonNonConvergenceIsReported) {
@@ -408,6 +447,75 @@ TEST(NumsubIntegrators, NewtonNonConvergenceIsReported) {
   }
   EXPECT_GE(failed_at, 0);
   EXPECT_GE(integ.stats().not_converged, 1);
+}
+
+TEST(NumsubIntegrators, NewmarkNonConvergenceIsReported) {
+  const NonlinearCase c = bilinear_sdof();
+  IntegratorOptions o = opts(Method::newmark, LinearSolverKind::klu);
+  o.newton_iterations = 1;
+  o.rtol = 1e-12;
+  o.atol_u = 1e-15;
+  StructuralIntegrator integ(c.s, c.el, kDt, o);
+  int failed_at = -1;
+  for (int k = 0; k < 4096 && failed_at < 0; ++k) {
+    const double a0 = synthetic_ag(k * kDt, c.amp), a1 = synthetic_ag((k + 1) * kDt, c.amp);
+    const Eigen::VectorXd before = integ.displacement();
+    const double t_before = integ.time();
+    if (integ.step({a0, 0, 0}, {a1, 0, 0}, {}) == StepStatus::not_converged) {
+      failed_at = k;
+      EXPECT_EQ(integ.time(), t_before);
+      EXPECT_EQ(Eigen::VectorXd(integ.displacement()), before);
+      EXPECT_NE(std::string(integ.last_error()).find("newmark"), std::string::npos);
+    }
+  }
+  EXPECT_GE(failed_at, 0);
+  EXPECT_EQ(integ.stats().not_converged, 1);
+}
+
+// The braced 2-story frame (bilinear and Bouc-Wen braces) against CVODE, and
+// its cost: one sparse solve per step, whatever the yielding does.
+TEST(NumsubIntegrators, NewmarkBracedFrameMatchesCvodeOneSolvePerStep) {
+  Frame2dSpec p;
+  p.stories = 2;
+  p.bays = 1;
+  NonlinearCase c;
+  c.s = make_frame2d(p);
+  apply_rayleigh(c.s, 1.0, 0.05, 20.0, 0.05);
+  for (int st = 1; st <= 2; ++st) {
+    const Eigen::Index below = st == 1 ? -1 : frame2d_dof(p, st - 1, 1, 0);
+    c.el.bilinear.emplace_back(DofPair{frame2d_dof(p, st, 1, 0), below},
+                               BilinearParams{2e7, 5e4, 0.05});
+    const Eigen::Index below0 = st == 1 ? -1 : frame2d_dof(p, st - 1, 0, 0);
+    c.el.bouc_wen.emplace_back(DofPair{frame2d_dof(p, st, 0, 0), below0},
+                               BoucWenParams{2e7, 0.1, 1.0, 0.6e4, 0.4e4, 2.0});
+  }
+  c.amp = 6.0;
+  IntegratorOptions o = opts(Method::newmark, LinearSolverKind::klu);
+  o.newton_iterations = 5;
+  StructuralIntegrator integ(c.s, c.el, kDt, o);
+  CvodeOptions co;
+  co.linear_solver = LinearSolverKind::klu;
+  CvodeReference ref(c.s, c.el, kDt, co);
+  double err = 0.0, peak = 0.0;
+  const int steps = 3072;
+  for (int k = 0; k < steps; ++k) {
+    const double a0 = synthetic_ag(k * kDt, c.amp), a1 = synthetic_ag((k + 1) * kDt, c.amp);
+    ASSERT_EQ(integ.step({a0, 0, 0}, {a1, 0, 0}, {}), StepStatus::ok) << "step " << k;
+    ref.step({a0, 0, 0}, {a1, 0, 0}, {});
+    err = std::max(err, (integ.displacement() - ref.displacement()).cwiseAbs().maxCoeff());
+    peak = std::max(peak, ref.displacement().cwiseAbs().maxCoeff());
+  }
+  const IntegratorStats st = integ.stats();
+  std::printf("newmark braced frame vs CVODE: %.3e of the peak %.3e m; E_h %.1f J; Newton %.2f "
+              "per step, %ld solves in %ld steps\n",
+              err / peak, peak, integ.hysteretic_dissipated(),
+              static_cast<double>(st.newton_iters) / static_cast<double>(st.steps),
+              st.linear_solves, st.steps);
+  RecordProperty("newmark_braced_frame", sci(err / peak));
+  EXPECT_GT(integ.hysteretic_dissipated(), 100.0);  // the braces do yield
+  EXPECT_LT(err / peak, 1e-3);                        // measured 2.5e-4
+  EXPECT_EQ(st.linear_solves, steps);
+  EXPECT_EQ(st.factorisations, 1);
 }
 
 // A linear model: one Newton iteration, and the factorisation is not redone
