@@ -22,10 +22,14 @@ using namespace marths::numsub;
 
 constexpr double kDt = 1.0 / 1024.0;
 constexpr int kSizes[][2] = {{2, 1}, {5, 5}, {18, 18}, {40, 40}, {57, 57}, {81, 81}};  // stories, bays
+// Newmark's extra sizes between 1k and 20k DOF (indices 6..): where the
+// real-time limit falls.
+constexpr int kMoreSizes[][2] = {{25, 25}, {32, 32}, {46, 46}, {50, 50}};
 
 Structure frame(int size_index, Frame2dSpec& p) {
-  p.stories = kSizes[size_index][0];
-  p.bays = kSizes[size_index][1];
+  const int* sz = size_index < 6 ? kSizes[size_index] : kMoreSizes[size_index - 6];
+  p.stories = sz[0];
+  p.bays = sz[1];
   Structure s = make_frame2d(p);
   apply_rayleigh(s, 1.0, 0.05, 20.0, 0.05);
   // The interface: the roof's first node, in x, z and rotation about y.
@@ -103,6 +107,7 @@ void run(benchmark::State& state, Method method, LinearSolverKind ls, bool nonli
   // Where a step's time goes: Newton iterations (one linear solve each) and
   // right-hand-side evaluations per step.
   state.counters["newton/step"] = static_cast<double>(stt.newton_iters) / static_cast<double>(stt.steps);
+  state.counters["solves/step"] = static_cast<double>(stt.linear_solves) / static_cast<double>(stt.steps);
   state.counters["rhs/step"] = static_cast<double>(stt.rhs_evals) / static_cast<double>(stt.steps);
   state.counters["factor/step"] =
       static_cast<double>(stt.factorisations) / static_cast<double>(stt.steps);
@@ -122,18 +127,20 @@ void register_all() {
                       {"sdirk2_klu", Method::sdirk2, LinearSolverKind::klu, 5},
                       {"esdirk3_klu", Method::esdirk3, LinearSolverKind::klu, 5},
                       {"sdirk2_schur", Method::sdirk2, LinearSolverKind::schur, 5},
-                      {"esdirk3_schur", Method::esdirk3, LinearSolverKind::schur, 5}};
+                      {"esdirk3_schur", Method::esdirk3, LinearSolverKind::schur, 5},
+                      {"newmark", Method::newmark, LinearSolverKind::klu, 5}};
   for (bool nl : {false, true}) {
     for (const Cfg& c : cfgs) {
       if (nl && c.ls == LinearSolverKind::schur) continue;  // linear structures only
-      for (int size = 0; size <= c.max_size; ++size) {
+      const bool nm = c.m == Method::newmark;
+      for (int size = 0; size <= (nm ? 9 : c.max_size); ++size) {
         const std::string name =
             std::string(nl ? "frame_hysteretic/" : "frame_linear/") + c.name + "/" +
             std::to_string(size);
         benchmark::RegisterBenchmark(name.c_str(),
                                      [c, nl](benchmark::State& st) { run(st, c.m, c.ls, nl); })
             ->Arg(size)
-            ->Iterations(iterations(size))
+            ->Iterations(nm ? 1000 : iterations(size))
             ->Unit(benchmark::kMicrosecond);
       }
     }
