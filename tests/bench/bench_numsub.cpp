@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -82,26 +83,40 @@ void run(benchmark::State& state, Method method, LinearSolverKind ls, bool nonli
   long k = 0;
   // Warm-up outside the timing: KLU's symbolic analysis and first factorisation.
   for (; k < 3; ++k) integ->step({ag(k), 0, 0}, {ag(k + 1), 0, 0}, r);
-  std::vector<double> us;
+  std::vector<double> us, cpu;
   us.reserve(static_cast<std::size_t>(state.max_iterations));
+  cpu.reserve(static_cast<std::size_t>(state.max_iterations));
+  // The thread's CPU time as well as wall time: on a loaded machine the wall
+  // time of a step includes the time other processes held the core.
+  auto thread_us = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+  };
   long failed = 0;
   for (auto _ : state) {
+    const double c0 = thread_us();
     const auto t0 = std::chrono::steady_clock::now();
     const StepStatus st = integ->step({ag(k), 0, 0}, {ag(k + 1), 0, 0}, r);
     const auto t1 = std::chrono::steady_clock::now();
+    cpu.push_back(thread_us() - c0);
     if (st != StepStatus::ok) ++failed;
     ++k;
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   std::sort(us.begin(), us.end());
-  auto pct = [&](double q) {
-    return us[std::min(us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(us.size())))];
+  std::sort(cpu.begin(), cpu.end());
+  auto pct_of = [](const std::vector<double>& v, double q) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
   };
+  auto pct = [&](double q) { return pct_of(us, q); };
   const IntegratorStats stt = integ->stats();
   state.counters["dofs"] = static_cast<double>(s.dofs());
   state.counters["p50_us"] = pct(0.50);
   state.counters["p99_us"] = pct(0.99);
   state.counters["max_us"] = us.back();
+  state.counters["cpu_p50_us"] = pct_of(cpu, 0.50);
+  state.counters["cpu_p99_us"] = pct_of(cpu, 0.99);
   state.counters["rt1024"] = us.back() < 976.0 ? 1 : 0;
   state.counters["not_conv"] = static_cast<double>(failed);
   // Where a step's time goes: Newton iterations (one linear solve each) and
