@@ -7,10 +7,13 @@ target_include_directories(marths_numsub_model PUBLIC ${PROJECT_SOURCE_DIR})
 # KLU comes with SuiteSparse (libsuitesparse-dev), a dependency of libsundials-dev.
 find_library(KLU_LIBRARY klu REQUIRED)
 find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
+# CHOLMOD (same package): newmark's LDL^T; its triangular solve measured
+# about 1.7x faster than Eigen's simplicial one.
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 target_include_directories(marths_numsub_model SYSTEM PUBLIC ${KLU_INCLUDE_DIR})
 target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_shared SUNDIALS::cvode_shared
   SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolklu_shared SUNDIALS::sunmatrixsparse_shared
-  SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared ${KLU_LIBRARY})
+  SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared ${KLU_LIBRARY} ${CHOLMOD_LIBRARY})
 target_link_libraries(marths_numsub_model PRIVATE fmt::fmt)
 marths_warnings(marths_numsub_model)
 

@@ -9,6 +9,7 @@
 #include <sunlinsol/sunlinsol_klu.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunmatrix/sunmatrix_sparse.h>
+#include <cholmod.h>
 
 #include <Eigen/LU>
 #include <Eigen/SparseCholesky>
@@ -612,13 +613,85 @@ struct SchurSolver {
   }
 };
 
+// Sparse LDL^T of a symmetric positive definite matrix with CHOLMOD
+// (simplicial; CHOLMOD chooses AMD or, when AMD fills too much, METIS). One
+// owner for the common block, the factor and the dense work vectors.
+class CholmodLdlt {
+ public:
+  CholmodLdlt() { cholmod_start(&c_); }
+  ~CholmodLdlt() {
+    for (cholmod_dense** d : {&b_, &x_, &y_, &e_})
+      if (*d != nullptr) cholmod_free_dense(d, &c_);
+    if (l_ != nullptr) cholmod_free_factor(&l_, &c_);
+    cholmod_finish(&c_);
+  }
+  CholmodLdlt(const CholmodLdlt&) = delete;
+  CholmodLdlt& operator=(const CholmodLdlt&) = delete;
+
+  // Throws std::invalid_argument if a is not positive definite, runtime_error
+  // if CHOLMOD fails otherwise.
+  void factor(const SparseMat& a, const char* what) {
+    SparseMat lower = a.triangularView<Eigen::Lower>();
+    lower.makeCompressed();
+    cholmod_sparse cs{};
+    cs.nrow = cs.ncol = static_cast<std::size_t>(a.rows());
+    cs.nzmax = static_cast<std::size_t>(lower.nonZeros());
+    cs.p = lower.outerIndexPtr();
+    cs.i = lower.innerIndexPtr();
+    cs.x = lower.valuePtr();
+    cs.stype = -1;
+    cs.itype = CHOLMOD_INT;
+    cs.xtype = CHOLMOD_REAL;
+    cs.dtype = CHOLMOD_DOUBLE;
+    cs.sorted = 1;
+    cs.packed = 1;
+    c_.supernodal = CHOLMOD_SIMPLICIAL;
+    c_.final_ll = 0;  // LDL^T
+    c_.print = 0;
+    l_ = cholmod_analyze(&cs, &c_);
+    if (l_ == nullptr) {
+      throw std::runtime_error(std::string(what) + ": cholmod_analyze failed, status " +
+                               std::to_string(c_.status));
+    }
+    if (cholmod_factorize(&cs, l_, &c_) == 0 || c_.status != CHOLMOD_OK || l_->minor < l_->n) {
+      throw std::invalid_argument(std::string(what) + " is not positive definite (CHOLMOD status " +
+                                  std::to_string(c_.status) + ", pivot " +
+                                  std::to_string(l_->minor) + ")");
+    }
+    b_ = cholmod_zeros(l_->n, 1, CHOLMOD_REAL, &c_);
+    if (b_ == nullptr) throw std::runtime_error(std::string(what) + ": cholmod_zeros failed");
+    Eigen::VectorXd zero = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(l_->n)), out(zero.size());
+    if (!solve(zero, out)) throw std::runtime_error(std::string(what) + ": cholmod_solve2 failed");
+  }
+  // x = A^-1 b; false if CHOLMOD fails. Allocation-free after the first call
+  // (in factor()): cholmod_solve2 (SuiteSparse 5) leaves its workspace Y as
+  // 1 x n after a solve and wants it 4 x n on the next, reallocating it, so
+  // its shape is restored here when its storage is large enough.
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) noexcept {
+    std::copy(b.data(), b.data() + b.size(), static_cast<double*>(b_->x));
+    if (y_ != nullptr && y_->nzmax >= 4 * y_->ncol) {
+      y_->nrow = 4;
+      y_->d = 4;
+    }
+    if (cholmod_solve2(CHOLMOD_A, l_, b_, nullptr, &x_, nullptr, &y_, &e_, &c_) == 0) return false;
+    const auto* xd = static_cast<const double*>(x_->x);
+    std::copy(xd, xd + x.size(), x.data());
+    return true;
+  }
+
+ private:
+  cholmod_common c_{};
+  cholmod_factor* l_ = nullptr;
+  cholmod_dense *b_ = nullptr, *x_ = nullptr, *y_ = nullptr, *e_ = nullptr;
+};
+
 // Newmark average acceleration (beta 1/4, gamma 1/2: the trapezoidal rule on
 // [u; u']), outside ARKODE: with M a0 taken from equilibrium at t_n with this
 // step's inputs, the step is
 //   Keff du + U (f(d1) + f(d0)) = F0 + F1 + (4/dt) M v0 - 2 K u0,
 //   Keff = 4/dt^2 M + 2/dt C + K,  v1 = 2/dt du - v0,
 // U: incidence of the m nonlinear elements (d = U^T u), f their forces. Keff
-// is constant, factored once (sparse LDL^T); a linear model costs one
+// is constant, factored once (sparse LDL^T, CHOLMOD); a linear model costs one
 // triangular solve and one SpMV per step. With elements, du = x0 - W f1
 // (x0 = Keff^-1 (rhs - U f0), W = Keff^-1 U precomputed), so the nonlinear
 // equations condense exactly onto the m deformations,
@@ -633,8 +706,8 @@ struct NewmarkSolver {
   SparseMat k2, mass_cm, b2;  // 2 K, (4/dt) M (not lumped), 2 B
   Eigen::VectorXd mdiag;
   Eigen::MatrixXd miota;  // M iota, n x 3
-  Eigen::SimplicialLDLT<SparseMat, Eigen::Lower> ldlt;
-  Eigen::VectorXd dinv, rhs, tmp, x0, du, rvec;
+  CholmodLdlt ldlt;
+  Eigen::VectorXd rhs, x0, du, rvec;
   std::vector<DofPair> pairs;  // bilinear first, then Bouc-Wen
   Eigen::MatrixXd W, S, J;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu;
@@ -681,15 +754,8 @@ struct NewmarkSolver {
     miota = s.M * s.iota;
     SparseMat keff = (4.0 / (dt * dt)) * s.M + (2.0 / dt) * s.C + s.K;
     keff.makeCompressed();
-    ldlt.compute(keff);
-    if (ldlt.info() != Eigen::Success) {
-      throw std::invalid_argument(
-          "IntegratorOptions: method = newmark: M 4/dt^2 + C 2/dt + K is not positive definite "
-          "(its LDL^T failed); check M, C and K");
-    }
-    dinv = ldlt.vectorD().cwiseInverse();
+    ldlt.factor(keff, "IntegratorOptions: method = newmark: M 4/dt^2 + C 2/dt + K");
     rhs = Eigen::VectorXd::Zero(n);
-    tmp = Eigen::VectorXd::Zero(n);
     x0 = Eigen::VectorXd::Zero(n);
     du = Eigen::VectorXd::Zero(n);
     rvec = Eigen::VectorXd::Zero(b2.cols());
@@ -710,7 +776,7 @@ struct NewmarkSolver {
       rhs.setZero();
       rhs(pairs[static_cast<std::size_t>(e)].i) = 1.0;
       if (pairs[static_cast<std::size_t>(e)].j >= 0) rhs(pairs[static_cast<std::size_t>(e)].j) = -1.0;
-      solve(rhs, x0);
+      if (!solve(rhs, x0)) throw std::runtime_error("newmark: cholmod_solve2 failed");
       W.col(e) = x0;
     }
     S = Eigen::MatrixXd::Zero(m, m);
@@ -736,14 +802,10 @@ struct NewmarkSolver {
     return p.j >= 0 ? u[p.i] - u[p.j] : u[p.i];
   }
 
-  // x = Keff^-1 b, allocation-free (see SchurSolver::solve).
-  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
-    tmp.noalias() = ldlt.permutationP() * b;
-    ldlt.matrixL().solveInPlace(tmp);
-    tmp.array() *= dinv.array();
-    ldlt.matrixU().solveInPlace(tmp);
-    x.noalias() = ldlt.permutationPinv() * tmp;
+  // x = Keff^-1 b, allocation-free after init.
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) noexcept {
     ++solves;
+    return ldlt.solve(b, x);
   }
 
   // Force and tangent of element e at deformation d (Bouc-Wen: with its z
@@ -798,7 +860,7 @@ struct NewmarkSolver {
     }
     rhs.noalias() -= k2 * u;
     if (m == 0) {
-      solve(rhs, du);
+      if (!solve(rhs, du)) return false;
     } else {
       for (Eigen::Index e = 0; e < m; ++e) {
         d0(e) = rel(u0, e);
@@ -816,7 +878,7 @@ struct NewmarkSolver {
         rhs(p.i) -= f0(e);
         if (p.j >= 0) rhs(p.j) += f0(e);
       }
-      solve(rhs, x0);
+      if (!solve(rhs, x0)) return false;
       for (Eigen::Index e = 0; e < m; ++e) c0(e) = d0(e) + rel(x0.data(), e);
       // First guess: the forces of the step's start.
       d1.noalias() = c0 - S * f0;
