@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -22,10 +23,14 @@ using namespace marths::numsub;
 
 constexpr double kDt = 1.0 / 1024.0;
 constexpr int kSizes[][2] = {{2, 1}, {5, 5}, {18, 18}, {40, 40}, {57, 57}, {81, 81}};  // stories, bays
+// Newmark's extra sizes between 1k and 20k DOF (indices 6..): where the
+// real-time limit falls.
+constexpr int kMoreSizes[][2] = {{25, 25}, {32, 32}, {46, 46}, {50, 50}};
 
 Structure frame(int size_index, Frame2dSpec& p) {
-  p.stories = kSizes[size_index][0];
-  p.bays = kSizes[size_index][1];
+  const int* sz = size_index < 6 ? kSizes[size_index] : kMoreSizes[size_index - 6];
+  p.stories = sz[0];
+  p.bays = sz[1];
   Structure s = make_frame2d(p);
   apply_rayleigh(s, 1.0, 0.05, 20.0, 0.05);
   // The interface: the roof's first node, in x, z and rotation about y.
@@ -78,31 +83,46 @@ void run(benchmark::State& state, Method method, LinearSolverKind ls, bool nonli
   long k = 0;
   // Warm-up outside the timing: KLU's symbolic analysis and first factorisation.
   for (; k < 3; ++k) integ->step({ag(k), 0, 0}, {ag(k + 1), 0, 0}, r);
-  std::vector<double> us;
+  std::vector<double> us, cpu;
   us.reserve(static_cast<std::size_t>(state.max_iterations));
+  cpu.reserve(static_cast<std::size_t>(state.max_iterations));
+  // The thread's CPU time as well as wall time: on a loaded machine the wall
+  // time of a step includes the time other processes held the core.
+  auto thread_us = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+  };
   long failed = 0;
   for (auto _ : state) {
+    const double c0 = thread_us();
     const auto t0 = std::chrono::steady_clock::now();
     const StepStatus st = integ->step({ag(k), 0, 0}, {ag(k + 1), 0, 0}, r);
     const auto t1 = std::chrono::steady_clock::now();
+    cpu.push_back(thread_us() - c0);
     if (st != StepStatus::ok) ++failed;
     ++k;
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   std::sort(us.begin(), us.end());
-  auto pct = [&](double q) {
-    return us[std::min(us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(us.size())))];
+  std::sort(cpu.begin(), cpu.end());
+  auto pct_of = [](const std::vector<double>& v, double q) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
   };
+  auto pct = [&](double q) { return pct_of(us, q); };
   const IntegratorStats stt = integ->stats();
   state.counters["dofs"] = static_cast<double>(s.dofs());
   state.counters["p50_us"] = pct(0.50);
   state.counters["p99_us"] = pct(0.99);
   state.counters["max_us"] = us.back();
+  state.counters["cpu_p50_us"] = pct_of(cpu, 0.50);
+  state.counters["cpu_p99_us"] = pct_of(cpu, 0.99);
   state.counters["rt1024"] = us.back() < 976.0 ? 1 : 0;
   state.counters["not_conv"] = static_cast<double>(failed);
   // Where a step's time goes: Newton iterations (one linear solve each) and
   // right-hand-side evaluations per step.
   state.counters["newton/step"] = static_cast<double>(stt.newton_iters) / static_cast<double>(stt.steps);
+  state.counters["solves/step"] = static_cast<double>(stt.linear_solves) / static_cast<double>(stt.steps);
   state.counters["rhs/step"] = static_cast<double>(stt.rhs_evals) / static_cast<double>(stt.steps);
   state.counters["factor/step"] =
       static_cast<double>(stt.factorisations) / static_cast<double>(stt.steps);
@@ -122,18 +142,20 @@ void register_all() {
                       {"sdirk2_klu", Method::sdirk2, LinearSolverKind::klu, 5},
                       {"esdirk3_klu", Method::esdirk3, LinearSolverKind::klu, 5},
                       {"sdirk2_schur", Method::sdirk2, LinearSolverKind::schur, 5},
-                      {"esdirk3_schur", Method::esdirk3, LinearSolverKind::schur, 5}};
+                      {"esdirk3_schur", Method::esdirk3, LinearSolverKind::schur, 5},
+                      {"newmark", Method::newmark, LinearSolverKind::klu, 5}};
   for (bool nl : {false, true}) {
     for (const Cfg& c : cfgs) {
       if (nl && c.ls == LinearSolverKind::schur) continue;  // linear structures only
-      for (int size = 0; size <= c.max_size; ++size) {
+      const bool nm = c.m == Method::newmark;
+      for (int size = 0; size <= (nm ? 9 : c.max_size); ++size) {
         const std::string name =
             std::string(nl ? "frame_hysteretic/" : "frame_linear/") + c.name + "/" +
             std::to_string(size);
         benchmark::RegisterBenchmark(name.c_str(),
                                      [c, nl](benchmark::State& st) { run(st, c.m, c.ls, nl); })
             ->Arg(size)
-            ->Iterations(iterations(size))
+            ->Iterations(nm ? 1000 : iterations(size))
             ->Unit(benchmark::kMicrosecond);
       }
     }
