@@ -280,6 +280,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.controller.ramp_velocity = f.number("ramp_velocity", 0.005, "velocity", 0.0, 1.0, true);
     t.controller.ramp_acceleration = f.number("ramp_acceleration", 0.05, "acceleration", 0.0, 100.0, true);
     t.controller.target_late_hold_s = f.number("target_late_hold", 0.1, "time", 0.0, 3600.0, true);
+    t.controller.slow_down = f.boolean("slow_down", true);
+    t.controller.slow_down_at = f.number("slow_down_at", 1.0, "number", 0.0, 1.0, true);
+    t.controller.slow_down_time_s = f.number("slow_down_time", 0.02, "time", 0.0, 10.0, true);
     f.finish();
   }
   {

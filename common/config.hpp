@@ -134,9 +134,20 @@ struct TestDefinition {
     double ramp_hold_s = 0.25;
     double ramp_velocity = 0.005;      // m/s, the farthest actuator
     double ramp_acceleration = 0.05;   // m/s^2
-    // Realtime: how long the loop may hold at an interval's end waiting for its
-    // Target (event-driven slow-down) before it stops the test.
+    // Realtime: how long the loop may hold still waiting for a late Target
+    // (after the slow-down below has brought the test's time to rest) before
+    // it stops the test.
     double target_late_hold_s = 0.1;
+    // Realtime: event-driven slow-down of the test's time for a late Target
+    // (services/controller/late_target_pacer.hpp). The rate of the test's
+    // time changes with |rate'| <= 1.5 / slow_down_time and |rate''| <=
+    // 6 / slow_down_time^2; a Target still missing at slow_down_at of its
+    // interval (fraction), or when a stop at those bounds would otherwise
+    // not end before the interval does, slows the test to rest on the
+    // predicted path. Off: the interval's end is held at once (a step).
+    bool slow_down = true;
+    double slow_down_at = 1.0;
+    double slow_down_time_s = 0.02;
   } controller;
 
   struct Plant {

@@ -145,6 +145,9 @@ add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths
 # The test's state machine (TestControl -> TestState) and the hold's time rate.
 marths_test(test_test_state_machine unit unit/test_test_state_machine.cpp)
 target_include_directories(test_test_state_machine PRIVATE ${PROJECT_SOURCE_DIR})
+# The controller's slow-down of the test's time for late Targets (issue 7).
+marths_test(test_late_target_pacer unit unit/test_late_target_pacer.cpp)
+target_include_directories(test_late_target_pacer PRIVATE ${PROJECT_SOURCE_DIR})
 
 # Faults, bad input and the test's state machine end to end (issue 8), one
 # DDS domain per test (85..92), records read back by h5py.

@@ -8,8 +8,11 @@
 //   all j: x_cmd = x_k + (j/N)(x_{k+1} - x_k) -> strokes -> ActuatorCommand(i).
 // In lockstep every read blocks until its sample is there, so the result does
 // not depend on machine load. In realtime nothing blocks: a missing Target is
-// predicted, then the interval is held at its end (slow-down) and after a
-// bound the test stops with the actuators holding their last command.
+// predicted, and once it is late the test's time slows down smoothly so that
+// the actuators come to rest on the predicted path before the interval ends
+// (LateTargetPacer, late_target_pacer.hpp); it speeds back up when the Target
+// comes, and only after controller.target_late_hold at rest does the test
+// stop. With controller.slow_down off the interval's end is held at once.
 //
 // The test's state machine (test_state_machine.hpp) runs here, the one place
 // that can bring the actuators to rest. HOLD slows the test's time rate to
@@ -25,6 +28,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -38,6 +42,7 @@
 #include "services/calibrate/calibration.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/controller_model.hpp"
+#include "services/controller/late_target_pacer.hpp"
 #include "services/controller/test_state_machine.hpp"
 
 namespace marths::controller {
@@ -120,6 +125,14 @@ class Controller {
     node.watch(daq_reader_, daq_stats_);
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
     max_held_ticks_ = std::max(1, static_cast<int>(std::lround(t_.controller.target_late_hold_s * t_.control_rate_hz)));
+    if (node.mode() == Mode::realtime && t_.controller.slow_down && n_ >= 2) {
+      PacerParams p;
+      p.dt = 1.0 / t_.control_rate_hz;
+      p.ticks_per_step = n_;
+      p.slow_at = t_.controller.slow_down_at;
+      p.change_time = t_.controller.slow_down_time_s;
+      pacer_.emplace(p);
+    }
     if (node.mode() == Mode::realtime && n_ < 2) {
       throw ConfigError(fmt::format(
           "{}: rates.control ({:g} Hz) must be at least twice rates.simulation ({:g} Hz) in realtime "
@@ -266,8 +279,15 @@ class Controller {
 
     // advance within the interval at the test's time rate (1 while running,
     // down to 0 while held), or hold its end until the target is there.
-    const double rate = rate_.next();
+    double rate = rate_.next();
     if (stopping_ && rate_.settled() && rate == 0.0) return halt(Stop::aborted);
+    if (pacer_) {
+      // The late-Target slow-down scales the operator's rate: the same path,
+      // only slower; at rest on it, waiting, for target_late_hold at most.
+      rate *= pacer_->next(interp_.has_next(), phase_);
+      publish_pacer_stats();
+      if (pacer_->stopped() && !interp_.has_next() && ++held_ticks_ > max_held_ticks_) return halt(Stop::late_hold);
+    }
     // At rate 1 the phase goes 1..N and the interval's last command is
     // x_{k+1} itself, which Restoring(k+1) measures. At a rate below one a
     // step boundary falls inside a tick: the phase carries its fraction into
@@ -342,6 +362,47 @@ class Controller {
     ++tick_;
     ++ramp_ticks_;
     return true;
+  }
+
+  // The slow-down's figures for the status thread. Real-time safe.
+  void publish_pacer_stats() noexcept {
+    const PacerStats& st = pacer_->stats();
+    if (st.events > 0 && slow_events_.load(std::memory_order_relaxed) == 0)
+      slow_first_step_.store(k_, std::memory_order_relaxed);
+    slow_events_.store(st.events, std::memory_order_relaxed);
+    slow_clips_.store(st.hard_clips, std::memory_order_relaxed);
+    slow_stretch_s_.store(st.stretch_s, std::memory_order_relaxed);
+    slow_stopped_s_.store(st.stopped_s, std::memory_order_relaxed);
+    slow_min_rate_.store(st.min_rate, std::memory_order_relaxed);
+  }
+
+  // How much the test was stretched for late Targets: in ServiceStatus'
+  // detail, and as an Event at the first slow-down, then at most every 5 s
+  // while there are more, and at the end (`final`). The message ends in a
+  // fixed form that marths run's summary reads back. Not real-time.
+  void report_slow_down(bool final) {
+    if (!pacer_) return;
+    const std::uint64_t events = slow_events_.load(std::memory_order_relaxed);
+    if (events == slow_reported_ && !(final && events > 0)) return;
+    const std::string figures =
+        fmt::format("{} slow-downs, stretched {:.3f} s ({:.3f} s at rest), lowest rate {:.3f}", events,
+                    slow_stretch_s_.load(std::memory_order_relaxed), slow_stopped_s_.load(std::memory_order_relaxed),
+                    slow_min_rate_.load(std::memory_order_relaxed));
+    node_.set_detail("late Targets: " + figures);
+    const std::int64_t now = monotonic_ns();
+    if (!final && slow_reported_ > 0 && now - slow_reported_ns_ < 5'000'000'000) return;
+    const std::string tail = fmt::format(
+        "[events={} stretch_s={:.3f} stopped_s={:.3f} min_rate={:.3f} clips={}]", events,
+        slow_stretch_s_.load(std::memory_order_relaxed), slow_stopped_s_.load(std::memory_order_relaxed),
+        slow_min_rate_.load(std::memory_order_relaxed), slow_clips_.load(std::memory_order_relaxed));
+    const std::string what =
+        final ? fmt::format("late Targets slowed the test (|rate'| <= {:.3g}/s, |rate''| <= {:.3g}/s^2): {}",
+                            pacer_->max_rate_change(), pacer_->max_rate_accel(), figures)
+              : fmt::format("late Targets since step {}: {}", slow_first_step_.load(std::memory_order_relaxed),
+                            figures);
+    node_.event(final ? marths_SEVERITY_WARNING : marths_SEVERITY_INFO, "slow_down", what + " " + tail, k_);
+    slow_reported_ = events;
+    slow_reported_ns_ = now;
   }
 
   // A state machine input from outside the loop (before the start).
@@ -615,6 +676,10 @@ class Controller {
       node_.event(marths_SEVERITY_ERROR, "non_finite",
                   fmt::format("{} Target samples had non-finite values and were not commanded", non_finite_targets_), k_);
     }
+    {
+      std::lock_guard lock(state_mutex_);  // the status thread reports too
+      report_slow_down(true);
+    }
     const bool ok = stop_ == Stop::done;
     const std::string reason = report_halt();
     if (ramp_started_) {
@@ -707,6 +772,7 @@ class Controller {
       return;
     }
     if (published_phase_ == Phase::armed) return;  // main publishes RUNNING at the start
+    report_slow_down(false);
     if (const char* why = refusal_.exchange(nullptr, std::memory_order_acquire)) {
       node_.event(marths_SEVERITY_WARNING, "refused",
                   fmt::format("TestControl {} refused in phase {}: {}",
@@ -792,6 +858,12 @@ class Controller {
   int held_ticks_ = 0, max_held_ticks_ = 1;
   RampDown ramp_;
   bool ramp_started_ = false;
+  // Late-Target slow-down (realtime): the loop's figures, for the status thread.
+  std::optional<LateTargetPacer> pacer_;
+  std::atomic<std::uint64_t> slow_events_{0}, slow_clips_{0}, slow_first_step_{0};
+  std::atomic<double> slow_stretch_s_{0.0}, slow_stopped_s_{0.0}, slow_min_rate_{1.0};
+  std::uint64_t slow_reported_ = 0;  // status thread: events in the last Event
+  std::int64_t slow_reported_ns_ = 0;
   std::atomic<bool> halted_{false};
   std::mutex halt_mutex_;
   bool halt_reported_ = false, ramp_state_published_ = false;

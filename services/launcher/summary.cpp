@@ -1,6 +1,8 @@
 #include "services/launcher/summary.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -35,6 +37,27 @@ std::string json_number(const std::optional<double>& v) {
 }
 
 double us(std::int64_t ns) { return static_cast<double>(ns) / 1e3; }
+
+// How much the controller slowed the test for late Targets: its slow_down
+// Events end in their running totals, "[events=N stretch_s=X stopped_s=Y
+// min_rate=Z clips=C]"; the one with the most events is the last.
+struct SlowDown {
+  unsigned long long events = 0, clips = 0;
+  double stretch_s = 0.0, stopped_s = 0.0, min_rate = 1.0;
+};
+std::optional<SlowDown> slow_down_of(const SummaryInput& in) {
+  std::optional<SlowDown> out;
+  for (const marths_Event& e : in.events) {
+    if (std::strcmp(e.code, "slow_down") != 0 || std::strcmp(e.source, "controller") != 0) continue;
+    const char* tail = std::strrchr(e.message, '[');
+    SlowDown d;
+    if (tail && std::sscanf(tail, "[events=%llu stretch_s=%lf stopped_s=%lf min_rate=%lf clips=%llu]", &d.events,
+                            &d.stretch_s, &d.stopped_s, &d.min_rate, &d.clips) == 5 &&
+        (!out || d.events >= out->events))
+      out = d;
+  }
+  return out;
+}
 
 std::string topic_key(const char* t) {
   std::string s(t);
@@ -196,6 +219,13 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
   kv("rms_error_pct", json_number(s.rms_error_pct[s.excited_dof]));
   kv("peak_error_pct", json_number(s.peak_error_pct[s.excited_dof]));
   kv("j1_delay_ms", json_number(s.delay_ms[s.excited_dof]));
+  if (const auto sd = slow_down_of(in)) {
+    kv("slow_down", fmt::format("{{\"events\": {}, \"stretch_s\": {:.6g}, \"stopped_s\": {:.6g}, \"min_rate\": {:.6g}, "
+                                "\"hard_clips\": {}}}",
+                                sd->events, sd->stretch_s, sd->stopped_s, sd->min_rate, sd->clips));
+  } else {
+    kv("slow_down", "null");  // lockstep, or never slowed
+  }
   {
     std::string per = "{";
     for (int d = 0; d < 6; ++d) {
@@ -321,6 +351,10 @@ void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) 
   out << fmt::format("  tracking of {}: RMS error {} % (Eq. 5), peak error {} %, delay J1 {} ms\n", kDof[d],
                      num(s.rms_error_pct[d], "{:.3f}"), num(s.peak_error_pct[d], "{:.2f}"),
                      num(s.delay_ms[d], "{:.2f}"));
+  if (const auto sd = slow_down_of(in)) {
+    out << fmt::format("  late Targets: {} slow-downs stretched the test by {:.3f} s ({:.3f} s at rest), lowest rate {:.3f}\n",
+                       sd->events, sd->stretch_s, sd->stopped_s, sd->min_rate);
+  }
   for (const auto& [topic, tt] : topic_totals(in)) {
     out << fmt::format("  {:<16} written {:>8}  taken {:>8}  deadline missed offered {:>5} requested {:>5}  lost {}\n",
                        topic, tt.written, tt.taken, tt.offered_missed, tt.requested_missed, tt.lost);

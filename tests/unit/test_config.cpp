@@ -180,6 +180,30 @@ TEST(Config, VelocityLimitInSi) {
   EXPECT_DOUBLE_EQ(load_test(kExample).controller.velocity_limit, 0.5);
 }
 
+TEST(Config, SlowDownForLateTargetsNamesBadValues) {
+  const TestDefinition d = load_test(kExample);
+  EXPECT_TRUE(d.controller.slow_down);
+  EXPECT_DOUBLE_EQ(d.controller.slow_down_at, 1.0);
+  EXPECT_DOUBLE_EQ(d.controller.slow_down_time_s, 0.02);
+  const TestDefinition t =
+      load_test(kExample, {"controller.slow_down_at=0.6", "controller.slow_down_time=50 ms", "controller.slow_down=false"});
+  EXPECT_DOUBLE_EQ(t.controller.slow_down_at, 0.6);
+  EXPECT_DOUBLE_EQ(t.controller.slow_down_time_s, 0.05);
+  EXPECT_FALSE(t.controller.slow_down);
+  std::string e = error_of(kExample, {"controller.slow_down_at=1.5"});
+  EXPECT_NE(e.find("controller.slow_down_at"), std::string::npos) << e;
+  EXPECT_NE(e.find("1.5 is outside (0, 1]"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.slow_down_at=0"});
+  EXPECT_NE(e.find("0 is outside (0, 1]"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.slow_down_time=0 s"});
+  EXPECT_NE(e.find("controller.slow_down_time"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.slow_down_time=20 mm"});
+  EXPECT_NE(e.find("not a time unit"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.slow_down=sometimes"});
+  EXPECT_NE(e.find("controller.slow_down"), std::string::npos) << e;
+  EXPECT_NE(e.find("'sometimes' is not true or false"), std::string::npos) << e;
+}
+
 TEST(Config, MalformedYamlGivesLine) {
   TempYaml y("test: {name: t1}\nrates: [1, 2\n");
   const std::string e = error_of(y.path());
