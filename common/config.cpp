@@ -282,7 +282,13 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.controller.target_late_hold_s = f.number("target_late_hold", 0.1, "time", 0.0, 3600.0, true);
     t.controller.slow_down = f.boolean("slow_down", true);
     t.controller.slow_down_at = f.number("slow_down_at", 1.0, "number", 0.0, 1.0, true);
-    t.controller.slow_down_time_s = f.number("slow_down_time", 0.02, "time", 0.0, 10.0, true);
+    // By default the time of a rate change is tied to the step: a stop from
+    // the nominal rate (0.917 of it, S-curve) then takes a quarter of the
+    // interval's ticks, so a Target late by more than about 3/4 of its
+    // interval slows the test, and one in time never does.
+    t.controller.slow_down_time_s = f.has("slow_down_time")
+                                        ? f.number("slow_down_time", 0.0, "time", 0.0, 10.0, true)
+                                        : t.time_scale / t.sim_rate_hz / (2.0 * (1.0 / 1.5 + 0.25));
     f.finish();
   }
   {

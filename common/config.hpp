@@ -147,7 +147,7 @@ struct TestDefinition {
     // predicted path. Off: the interval's end is held at once (a step).
     bool slow_down = true;
     double slow_down_at = 1.0;
-    double slow_down_time_s = 0.02;
+    double slow_down_time_s = 0.0;  // default: the step's duration / 1.833 (config.cpp)
   } controller;
 
   struct Plant {

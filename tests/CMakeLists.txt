@@ -120,7 +120,8 @@ else()
   message(STATUS "libnetfilter_queue not found: the delayed-link system test will be skipped")
   set(MARTHS_NETDELAY "")
 endif()
-foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_other_record_on_one_host_does_not_start
+foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_delayed_link_slows_down
+    test_other_record_on_one_host_does_not_start
     test_deploy_up_start_status_down)
   add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_hosts.py ${name})
   set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
@@ -168,6 +169,12 @@ foreach(name ${MARTHS_FAULT_TESTS})
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
 endforeach()
 add_dependencies(marths_py_test_deps inject_sample)
+# Late Targets in realtime: numsub paused, the controller slows down (issue 7, domains 140-141).
+add_test(NAME py.LateTargets.test_numsub_paused_slows_down_and_completes
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_late_targets.py
+          LateTargets.test_numsub_paused_slows_down_and_completes)
+set_tests_properties(py.LateTargets.test_numsub_paused_slows_down_and_completes PROPERTIES LABELS dds TIMEOUT 180
+  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 # The general numerical substructure over real DDS (domains 70-74).
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
 add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)

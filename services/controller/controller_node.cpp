@@ -192,6 +192,13 @@ class Controller {
                {t_.realtime.priority, t_.realtime.controller_cpu, t_.realtime.lock_memory})) {
         node_.event(marths_SEVERITY_WARNING, "realtime", w);
       }
+      if (pacer_ && pacer_->stop_distance(1.0) > n_ - 2) {
+        node_.event(marths_SEVERITY_WARNING, "slow_down",
+                    fmt::format("controller.slow_down_time {:g} s: a stop from the nominal rate takes {:.1f} control "
+                                "ticks, more than the {} of a step's interval: every Target that is not there at "
+                                "once will slow the test",
+                                t_.controller.slow_down_time_s, pacer_->stop_distance(1.0), n_ - 2));
+      }
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
       loop.run([this](std::uint64_t cycle) noexcept {

@@ -18,11 +18,19 @@ recorder and the monitor on `ops`, every host with the WAN DDS profile
   the deadline misses of the cross-site topics are reported, the RMS error is
   within 1.5x of the same definition on loopback (lockstep), and the recorded
   ActuatorCommand never jumps.
+- test_delayed_link_slows_down: the same link at time_scale 2 (a step
+  lasts 31.25 ms of wall time, less than the round trip): every Target is
+  late, so the controller slows the test's time (controller.slow_down, its
+  default bounds) instead of stopping at each interval's end; it completes
+  every step, reports the slow-downs (summary.json slow_down), the RMS error
+  is within 1.5x of loopback and the largest command change per tick within
+  2x of smooth interpolation, as above.
 
 Needs root, `ip netns` and iptables; otherwise exit 77 (ctest: skipped) with
 the reason. Namespaces, iptables rules (they live in the namespaces) and
 every process in them are removed afterwards, also on failure or SIGTERM.
-Usage: test_hosts.py TEST_NAME
+Usage: test_hosts.py TEST_NAME. MARTHS_SYSTEM_NS_PREFIX (default mh) starts
+the namespaces' names, for runs beside others on the same machine.
 """
 import json
 import os
@@ -40,6 +48,7 @@ MARTHS = os.path.join(BIN, "marths")
 EXAMPLE = os.path.join(SRC, "deploy", "examples", "paper-sdof.yaml")
 NETNS = os.path.join(SRC, "tests", "system", "netns.sh")
 SKIP = 77
+NS_PREFIX = os.environ.get("MARTHS_SYSTEM_NS_PREFIX", "mh")
 
 # The delayed-link run: expanded time so that a step (62.5 ms) outlasts the
 # round trip (40 ms +- 10 ms) and the loop keeps its rate.
@@ -57,7 +66,7 @@ def skip_reason():
     for tool in ("ip", "iptables"):
         if shutil.which(tool) is None:
             return f"'{tool}' is not installed"
-    probe = f"mh-probe-{os.getpid()}"
+    probe = f"{NS_PREFIX}-probe-{os.getpid()}"
     r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
     if r.returncode != 0:
         return f"cannot create a network namespace: {r.stderr.strip()}"
@@ -70,7 +79,7 @@ class Hosts:
     removed on exit whatever happens."""
 
     def __init__(self, tag):
-        self.prefix = f"mh{tag}"
+        self.prefix = f"{NS_PREFIX}{tag}"
         self.dir = tempfile.mkdtemp(prefix=f"marths_{tag}_")
         self.env = dict(os.environ, MARTHS_NETNS_PREFIX=self.prefix)
         self.ref_ns = f"{self.prefix}-ref"
@@ -176,12 +185,12 @@ def max_increment(out):
     return float(np.max(np.abs(np.diff(cmd, axis=0)))), len(tick)
 
 
-def smooth_increment(ref_out):
+def smooth_increment(ref_out, ticks_per_step=TICKS_PER_STEP):
     """The largest change of x_target from one step to the next, spread over
     the step's control ticks: what linear interpolation commands per tick."""
     import numpy as np
     d = np.genfromtxt(os.path.join(ref_out, "timeseries.csv"), delimiter=",", names=True)
-    return float(np.max(np.abs(np.diff(d["x_target_0"])))) / TICKS_PER_STEP
+    return float(np.max(np.abs(np.diff(d["x_target_0"])))) / ticks_per_step
 
 
 def link_figures(out):
@@ -303,6 +312,58 @@ def test_delayed_lossy_site_link():
     return 1 if failures else 0
 
 
+def largest_acceleration(out):
+    """The largest change of the per-tick command change (m / tick^2): a stop
+    at once (the interval's end held) is a whole tick's motion here."""
+    import numpy as np
+    _, cmd = commands(out)
+    return float(np.max(np.abs(np.diff(cmd, n=2, axis=0))))
+
+
+def test_delayed_link_slows_down(scale=2, extra=()):
+    if not NETDELAY or not os.path.exists(NETDELAY):
+        print("skipped: netdelay was not built (libnetfilter-queue-dev missing)")
+        return SKIP
+    failures = []
+    ticks = CONTROL_HZ // SIM_HZ * scale
+    sets = ["test.duration=10", "test.domain_id=142", f"rates.simulation={SIM_HZ} Hz", f"rates.control={CONTROL_HZ} Hz",
+            f"rates.time_scale={scale}", "controller.target_late_hold=1 s"] + list(extra)
+    with Hosts("s") as h:
+        rc_ref, ref, ref_out, _ = h.run("loopback", sets, recorder=False)
+        check(rc_ref == 0 and ref is not None, "the loopback run (lockstep) completes", failures)
+        if failures:
+            return 1
+        subprocess.run([NETNS, "delay", "20", "5", "1", NETDELAY], env=h.env, check=True)
+        rc, s, out, wall = h.run("delayed", sets, mode="realtime", hosts=h.hosts_file("25 ms"))
+        check(rc == 0 and s is not None, f"the realtime run at time_scale {scale} over the delayed link completes",
+              failures)
+        if s is None:
+            return 1
+        check(s["steps_completed"] == s["steps_planned"], f"every step: {s['steps_completed']} of {s['steps_planned']}",
+              failures)
+        sd = s.get("slow_down")
+        check(sd is not None and sd["events"] > 0 and sd["stretch_s"] > 0,
+              f"the slow-downs for late Targets are reported: {sd}", failures)
+        ratio = s["rms_error_pct"] / ref["rms_error_pct"]
+        check(ratio <= 1.5, f"RMS {s['rms_error_pct']:.4f} % over the delayed link, {ref['rms_error_pct']:.4f} % on "
+                            f"loopback: {ratio:.3f}x (bound 1.5x)", failures)
+        inc, n = max_increment(out)
+        smooth = smooth_increment(ref_out, ticks)
+        check(inc <= 2.0 * smooth, f"largest command increment {inc * 1e6:.3f} um per tick over {n} recorded "
+                                   f"ticks; smooth interpolation of the loopback targets {smooth * 1e6:.3f} um "
+                                   f"(bound 2x)", failures)
+        acc = largest_acceleration(out)
+        nominal = (s["steps_planned"] - 1) * ticks / CONTROL_HZ
+        print(f"site link from the record: {link_figures(out)}")
+        print(f"delayed link, time_scale {scale}{' ' + ' '.join(extra) if extra else ''}: {s['steps_completed']} "
+              f"steps in {wall:.1f} s (nominal {nominal:.1f} s), RMS {s['rms_error_pct']:.4f} % (loopback "
+              f"{ref['rms_error_pct']:.4f} %, {ratio:.3f}x), largest increment {inc * 1e6:.3f} um/tick (smooth "
+              f"{smooth * 1e6:.3f}), largest change of it {acc * 1e6:.3f} um/tick^2, slow_down {sd}, "
+              f"cross-site deadline misses {cross_site_misses(s)}")
+        h.ok = not failures
+    return 1 if failures else 0
+
+
 def test_other_record_on_one_host_does_not_start():
     """The site host holds another ground-motion file at the same path (a
     private bind mount for numsub only): the hashes differ, nothing moves, and
@@ -379,6 +440,7 @@ def main():
     name = sys.argv[1] if len(sys.argv) > 1 else ""
     tests = {"test_three_hosts_like_loopback": test_three_hosts_like_loopback,
              "test_delayed_lossy_site_link": test_delayed_lossy_site_link,
+             "test_delayed_link_slows_down": test_delayed_link_slows_down,
              "test_other_record_on_one_host_does_not_start": test_other_record_on_one_host_does_not_start,
              "test_deploy_up_start_status_down": test_deploy_up_start_status_down}
     if name not in tests:

@@ -184,7 +184,10 @@ TEST(Config, SlowDownForLateTargetsNamesBadValues) {
   const TestDefinition d = load_test(kExample);
   EXPECT_TRUE(d.controller.slow_down);
   EXPECT_DOUBLE_EQ(d.controller.slow_down_at, 1.0);
-  EXPECT_DOUBLE_EQ(d.controller.slow_down_time_s, 0.02);
+  // Tied to the step (1/1024 s here): a stop from the nominal rate takes a quarter of the interval.
+  EXPECT_DOUBLE_EQ(d.controller.slow_down_time_s, (1.0 / 1024.0) / (2.0 * (1.0 / 1.5 + 0.25)));
+  EXPECT_DOUBLE_EQ(load_test(kExample, {"rates.time_scale=4"}).controller.slow_down_time_s,
+                   (4.0 / 1024.0) / (2.0 * (1.0 / 1.5 + 0.25)));
   const TestDefinition t =
       load_test(kExample, {"controller.slow_down_at=0.6", "controller.slow_down_time=50 ms", "controller.slow_down=false"});
   EXPECT_DOUBLE_EQ(t.controller.slow_down_at, 0.6);
