@@ -24,7 +24,9 @@ recorder and the monitor on `ops`, every host with the WAN DDS profile
   default bounds) instead of stopping at each interval's end; it completes
   every step, reports the slow-downs (summary.json slow_down), the RMS error
   is within 1.5x of loopback and the largest command change per tick within
-  2x of smooth interpolation, as above.
+  2x of smooth interpolation, as above; and the largest change of that
+  change is below a quarter of smooth interpolation's per-tick motion (a stop
+  at once, the old hold at the interval's end, is a whole tick's motion).
 
 Needs root, `ip netns` and iptables; otherwise exit 77 (ctest: skipped) with
 the reason. Namespaces, iptables rules (they live in the namespaces) and
@@ -327,7 +329,10 @@ def test_delayed_link_slows_down(scale=2, extra=()):
     failures = []
     ticks = CONTROL_HZ // SIM_HZ * scale
     sets = ["test.duration=10", "test.domain_id=142", f"rates.simulation={SIM_HZ} Hz", f"rates.control={CONTROL_HZ} Hz",
-            f"rates.time_scale={scale}", "controller.target_late_hold=1 s"] + list(extra)
+            # At rest on the path a long wait is safe; a loaded machine has
+            # delayed one Target over this link by 3.8 s (repair of a loss
+            # while netdelay was starved).
+            f"rates.time_scale={scale}", "controller.target_late_hold=5 s", "qos.lease=5 s"] + list(extra)
     with Hosts("s") as h:
         rc_ref, ref, ref_out, _ = h.run("loopback", sets, recorder=False)
         check(rc_ref == 0 and ref is not None, "the loopback run (lockstep) completes", failures)
@@ -353,6 +358,13 @@ def test_delayed_link_slows_down(scale=2, extra=()):
                                    f"ticks; smooth interpolation of the loopback targets {smooth * 1e6:.3f} um "
                                    f"(bound 2x)", failures)
         acc = largest_acceleration(out)
+        # Stopping at an interval's end at once changes the per-tick change by
+        # a whole tick's motion (up to `smooth`; 1.6x smooth measured with
+        # controller.slow_down=false); the slow-down's bounded rate change
+        # (|d rate| <= 0.043 per tick here) and the corrector's kinks stay far
+        # below: a quarter of it is the line between the two.
+        check(acc <= 0.25 * smooth, f"largest change of the command increment {acc * 1e6:.3f} um/tick^2: no stop at "
+                                    f"once (bound 0.25 x {smooth * 1e6:.3f} um)", failures)
         nominal = (s["steps_planned"] - 1) * ticks / CONTROL_HZ
         print(f"site link from the record: {link_figures(out)}")
         print(f"delayed link, time_scale {scale}{' ' + ' '.join(extra) if extra else ''}: {s['steps_completed']} "
