@@ -125,7 +125,9 @@ class Controller {
     node.watch(daq_reader_, daq_stats_);
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
     max_held_ticks_ = std::max(1, static_cast<int>(std::lround(t_.controller.target_late_hold_s * t_.control_rate_hz)));
-    if (node.mode() == Mode::realtime && t_.controller.slow_down && n_ >= 2) {
+    // With fewer ticks per step a smooth stop needs most of the interval
+    // whatever the bounds: the interval's end is held at once, as before.
+    if (node.mode() == Mode::realtime && t_.controller.slow_down && n_ >= kMinSlowDownTicks) {
       PacerParams p;
       p.dt = 1.0 / t_.control_rate_hz;
       p.ticks_per_step = n_;
@@ -192,12 +194,15 @@ class Controller {
                {t_.realtime.priority, t_.realtime.controller_cpu, t_.realtime.lock_memory})) {
         node_.event(marths_SEVERITY_WARNING, "realtime", w);
       }
-      if (pacer_ && pacer_->stop_distance(1.0) > n_ - 2) {
+      if (pacer_ && pacer_->stop_distance(1.0) >= n_ - 3) {
         node_.event(marths_SEVERITY_WARNING, "slow_down",
                     fmt::format("controller.slow_down_time {:g} s: a stop from the nominal rate takes {:.1f} control "
-                                "ticks, more than the {} of a step's interval: every Target that is not there at "
-                                "once will slow the test",
-                                t_.controller.slow_down_time_s, pacer_->stop_distance(1.0), n_ - 2));
+                                "ticks, {} or more of the step's {}: every Target not there by the interval's "
+                                "second tick will slow the test",
+                                t_.controller.slow_down_time_s, pacer_->stop_distance(1.0), n_ - 3, n_));
+      } else if (!pacer_ && t_.controller.slow_down) {
+        node_.log(fmt::format("slow-down for late Targets off: {} control ticks per step, fewer than {} (a late "
+                              "Target holds the interval's end at once)", n_, kMinSlowDownTicks));
       }
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
@@ -815,6 +820,7 @@ class Controller {
   }
 
   static constexpr std::size_t kRing = 64;
+  static constexpr int kMinSlowDownTicks = 5;
 
   Node& node_;
   const TestDefinition& t_;

@@ -77,15 +77,21 @@ class LateTargetPacer {
   // One control tick; returns the rate for it. Without its Target, phase +
   // rate never passes N - 1. Real-time safe.
   double next(bool have_next, double phase) noexcept {
-    if (have_next && !had_next_) braking_ = false;  // the Target came: the stop point moves on
+    // The Target came, or a new interval began: the stop point moved on.
+    if ((have_next && !had_next_) || phase < last_phase_) braking_ = false;
     had_next_ = have_next;
+    last_phase_ = phase;
     const double stop_point = have_next ? 2.0 * n_ - 1.0 : n_ - 1.0;
     const double d = std::max(0.0, stop_point - phase);
     const bool late = !have_next && phase >= slow_at_ * n_;
     // Brake (and keep braking until a Target comes) once a stop from here,
     // one tick on, would reach the stop point.
     if (!braking_ && stop_distance(r_, rd_) + r_ + 1e-9 >= d) braking_ = true;
-    const double goal = late || braking_ ? 0.0 : 1.0;
+    // With its Target the interval's end must still be crossed (that sends
+    // Restoring and so lets the next Target be computed): braking for the
+    // next interval's stop point then creeps instead of stopping. It bites
+    // only when a stop takes most of an interval (a short step, N small).
+    const double goal = late || braking_ ? (have_next ? kCreep : 0.0) : 1.0;
     if (!have_next && goal < 1.0 && !counted_) {
       counted_ = true;
       ++stats_.events;
@@ -160,9 +166,10 @@ class LateTargetPacer {
     return r <= r_star ? 2.0 * std::sqrt(r / beta_) : r / alpha_ + alpha_ / beta_;
   }
 
+  static constexpr double kCreep = 0.1;
   double dt_, n_, slow_at_;
   double alpha_ = 0.0, beta_ = 0.0;
-  double r_ = 1.0, rd_ = 0.0;
+  double r_ = 1.0, rd_ = 0.0, last_phase_ = 0.0;
   bool braking_ = false, had_next_ = false, counted_ = false;
   PacerStats stats_;
 };

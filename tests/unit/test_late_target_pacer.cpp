@@ -176,6 +176,30 @@ TEST(LateTargetPacer, SlowAtIsTheLatenessBound) {
   EXPECT_LT(first_slow, 0.25 * n + 1.0);
 }
 
+// Short steps at the default bounds (controller.slow_down_time = step /
+// 1.833). From 5 ticks per step on (where the controller uses it) a Target
+// there by the interval's second tick never slows the test. Below, a stop
+// takes most of an interval, and still a Target a tick late must not stop
+// the test at an interval's end for good (it once did: Restoring was never
+// sent, so no Target could come).
+TEST(LateTargetPacer, ShortStepsAlwaysCrossTheirEnd) {
+  for (int n : {2, 3, 4, 5, 8}) {
+    for (long late : {0L, 1L, 2L, 5L}) {
+      LateTargetPacer p(params(n, 1.0, n * kDt / (2.0 * (1.0 / 1.5 + 0.25))));
+      const Paced run = drive(p, n, 4000, [late](std::uint64_t) { return late; });
+      EXPECT_FALSE(run.stuck_at_end) << n << " " << late;
+      EXPECT_LE(run.worst_overshoot, 1e-12) << n << " " << late;
+      if (n >= 5 && late <= 1) {
+        EXPECT_EQ(p.stats().events, 0u) << n << " " << late;
+        EXPECT_GE(run.steps, static_cast<std::uint64_t>(4000 / n - 1)) << n << " " << late;
+      } else {
+        // Progress: at most a few intervals' worth of ticks per step.
+        EXPECT_GE(run.steps, static_cast<std::uint64_t>(4000 / (4 * (n + late)))) << n << " " << late;
+      }
+    }
+  }
+}
+
 TEST(LateTargetPacer, BadParametersNameTheValue) {
   auto what = [](const PacerParams& p) {
     try {
