@@ -15,7 +15,8 @@ halt). Asserted (no timing of the machine, only what the pause causes):
   that of smooth interpolation of the lockstep run's targets (the check of
   the delayed-link system test), and around the pause the change of that
   change (the command's acceleration per tick^2) stays within what the
-  bounded rate change allows, |d rate| s + the path's own, where holding
+  bounded rate change allows, |d rate| s + the path's own (its slope change
+  at a step's end, the targets' second difference / N), where holding
   at once would change it by a whole tick's motion;
 - the RMS error is within 1.5x of the same definition in lockstep.
 """
@@ -62,7 +63,9 @@ class LateTargets(unittest.TestCase):
         ref_s = lib.summary(ref_out)
         tgt = np.genfromtxt(os.path.join(ref_out, "timeseries.csv"), delimiter=",", names=True)["x_target_0"]
         smooth = float(np.max(np.abs(np.diff(tgt)))) / N      # per tick at rate 1
-        curve = float(np.max(np.abs(np.diff(tgt, n=2)))) / N ** 2  # the path's own change of it
+        # The path's own change of it: linear interpolation changes its slope
+        # at each step's end by the targets' second difference / N.
+        curve = float(np.max(np.abs(np.diff(tgt, n=2)))) / N
 
         out = lib.fresh_dir("late_paused")
         run = lib.start_run(out, 140, *SETS, mode="realtime", duration=8)
