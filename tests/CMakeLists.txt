@@ -120,7 +120,8 @@ else()
   message(STATUS "libnetfilter_queue not found: the delayed-link system test will be skipped")
   set(MARTHS_NETDELAY "")
 endif()
-foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_other_record_on_one_host_does_not_start
+foreach(name test_three_hosts_like_loopback test_delayed_lossy_site_link test_delayed_link_slows_down
+    test_other_record_on_one_host_does_not_start
     test_deploy_up_start_status_down)
   add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_hosts.py ${name})
   set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
@@ -145,6 +146,9 @@ add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths
 # The test's state machine (TestControl -> TestState) and the hold's time rate.
 marths_test(test_test_state_machine unit unit/test_test_state_machine.cpp)
 target_include_directories(test_test_state_machine PRIVATE ${PROJECT_SOURCE_DIR})
+# The controller's slow-down of the test's time for late Targets (issue 7).
+marths_test(test_late_target_pacer unit unit/test_late_target_pacer.cpp)
+target_include_directories(test_late_target_pacer PRIVATE ${PROJECT_SOURCE_DIR})
 
 # Faults, bad input and the test's state machine end to end (issue 8), one
 # DDS domain per test (85..92), records read back by h5py.
@@ -165,6 +169,12 @@ foreach(name ${MARTHS_FAULT_TESTS})
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
 endforeach()
 add_dependencies(marths_py_test_deps inject_sample)
+# Late Targets in realtime: numsub paused, the controller slows down (issue 7, domains 140-141).
+add_test(NAME py.LateTargets.test_numsub_paused_slows_down_and_completes
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_late_targets.py
+          LateTargets.test_numsub_paused_slows_down_and_completes)
+set_tests_properties(py.LateTargets.test_numsub_paused_slows_down_and_completes PROPERTIES LABELS dds TIMEOUT 180
+  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 # The general numerical substructure over real DDS (domains 70-74).
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
 add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)
