@@ -245,8 +245,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   {
     Fields f = top.sub("controller");
     // none: x_cmd = x_target; feedforward: the inverse model of
-    // controller.model (marths design's file, or marths sysid's model.json).
-    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward"});
+    // controller.model (marths design's file, or marths sysid's model.json);
+    // ff+fb: that feedforward plus the LQG feedback of marths design --weights.
+    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward", "ff+fb"});
     if (const std::string m = f.text("model", ""); !m.empty()) {
       const std::filesystem::path mp(m);
       t.controller.model = mp.is_absolute() ? mp : (base / mp).lexically_normal();
@@ -353,6 +354,14 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
       t.plant.ext = sensor("ext", kTable1Pose, {5e-6, 5e-6, 5e-6, 1e-4, 1e-4, 1e-4});
     }
     t.plant.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
+    {
+      Fields u = f.sub("uncertainty");
+      if (u.has("seed")) {
+        t.plant.uncertainty = true;
+        t.plant.uncertainty_seed = static_cast<std::uint64_t>(u.integer("seed", 0, 0, (1LL << 62)));
+      }
+      u.finish();
+    }
     f.finish();
   }
   {

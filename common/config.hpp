@@ -163,6 +163,10 @@ struct TestDefinition {
     } column;
     SensorConfig stroke, force, ext;
     std::uint64_t seed = 1;
+    // plant.uncertainty.seed: the plant draws the RTHS benchmark's
+    // uncertainty (services/plant/uncertainty.hpp) with it; absent: nominal.
+    bool uncertainty = false;
+    std::uint64_t uncertainty_seed = 0;
   } plant;
 
   struct Qos {

@@ -14,9 +14,9 @@ target_link_libraries(marths_numsub_model PUBLIC Eigen3::Eigen SUNDIALS::arkode_
 target_link_libraries(marths_numsub_model PRIVATE fmt::fmt)
 marths_warnings(marths_numsub_model)
 
-add_library(marths_plant_model plant/plant_model.cpp plant/lbcb_plant.cpp)
+add_library(marths_plant_model plant/plant_model.cpp plant/lbcb_plant.cpp plant/uncertainty.cpp)
 target_include_directories(marths_plant_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen marths_lbcb)
+target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen marths_lbcb PRIVATE fmt::fmt)
 marths_warnings(marths_plant_model)
 
 # Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its file.
@@ -91,7 +91,8 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py DESTINATION share/
 
 # Compensator design (paper 3.3 iv): the feedforward inverse of marths
 # sysid's model; `marths design` writes it, the controller runs it.
-add_library(marths_design design/feedforward.cpp design/riccati.cpp controller/compensator.cpp)
+add_library(marths_design design/json_io.cpp design/feedforward.cpp design/riccati.cpp design/lqg.cpp
+  controller/compensator.cpp controller/feedback.cpp)
 target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_design PUBLIC Eigen3::Eigen PRIVATE yaml-cpp fmt::fmt)
 marths_warnings(marths_design)

@@ -184,3 +184,16 @@ foreach(name test_feedforward_paper_example test_bad_settings_are_named)
 endforeach()
 marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
+# LQG/LTR feedback design against scipy, and the controller's Feedback block.
+marths_test(test_lqg unit unit/test_lqg.cpp)
+target_link_libraries(test_lqg PRIVATE marths_design)
+# plant.uncertainty.seed: the benchmark's uncertainty, drawn per seed.
+marths_test(test_plant_uncertainty unit unit/test_plant_uncertainty.cpp)
+target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
+# ff+fb (LQG/LTR) compensation of the paper example end to end, nominal and
+# five perturbed plants (domains 110-112).
+foreach(name test_ff_fb_paper_example test_perturbed_plants test_bad_settings_are_named)
+  add_test(NAME py.FeedforwardFeedback.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_ffb.py ${name})
+  set_tests_properties(py.FeedforwardFeedback.${name} PROPERTIES LABELS dds TIMEOUT 240
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()

@@ -19,11 +19,11 @@ Compensator::Compensator(const design::Feedforward& ff, double sim_dt)
 
 Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt) {
   if (mode == "none") return Compensator();
-  if (mode == "feedforward") {
-    if (model.empty()) throw std::runtime_error("controller.compensation feedforward needs controller.model");
+  if (mode == "feedforward" || mode == "ff+fb") {  // ff+fb: the feedback is services/controller/feedback.hpp
+    if (model.empty()) throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model", mode));
     return Compensator(design::load_feedforward(model), sim_dt);
   }
-  throw std::runtime_error(fmt::format("controller.compensation '{}' is not one of none, feedforward", mode));
+  throw std::runtime_error(fmt::format("controller.compensation '{}' is not one of none, feedforward, ff+fb", mode));
 }
 
 }  // namespace marths::controller

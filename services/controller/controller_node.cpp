@@ -37,6 +37,7 @@
 #include "common/node.hpp"
 #include "services/calibrate/calibration.hpp"
 #include "services/controller/compensator.hpp"
+#include "services/controller/feedback.hpp"
 #include "services/controller/controller_model.hpp"
 #include "services/controller/test_state_machine.hpp"
 
@@ -105,6 +106,7 @@ class Controller {
         kin_(make_kinematics(t_)),
         interp_(n_, 1.0 / t_.sim_rate_hz),
         comp_(make_compensator(t_.controller.compensation, t_.controller.model, 1.0 / t_.sim_rate_hz)),
+        fb_(make_feedback(t_.controller.compensation, t_.controller.model, 1.0 / t_.control_rate_hz)),
         command_writer_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         restoring_writer_(node.participant(), node.restoring_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
         state_writer_(node.participant(), node.state_topic, qos::state(t_.name)),
@@ -232,7 +234,17 @@ class Controller {
       if (!interp_.has_next() && ring_has(k_ + 1)) interp_.set_next(ring_at(k_ + 1));
     }
     interp_.command(phase_, x_cmd_);
+    const Vec6 target = x_cmd_;
     comp_.apply(interp_, phase_, x_cmd_);  // controller.compensation; none leaves x_cmd
+    if (fb_.active()) {
+      // ff+fb: x_meas answers the previous command, which was for the
+      // previous tick's target (the pairing of Eq. 5).
+      Vec6 e{}, u{};
+      for (int i = 0; i < 6; ++i) e[i] = fb_target_[i] - x_meas_[i];
+      fb_.update(e, u);
+      for (int i = 0; i < 6; ++i) x_cmd_[i] += u[i];
+    }
+    fb_target_ = target;
     int index = -1;
     switch (check_strokes(x_cmd_, t_.controller.pose_limit, index)) {
       case LimitCheck::ok: break;
@@ -615,6 +627,19 @@ class Controller {
       node_.event(marths_SEVERITY_ERROR, "non_finite",
                   fmt::format("{} Target samples had non-finite values and were not commanded", non_finite_targets_), k_);
     }
+    if (fb_.active()) {
+      const Vec6& z = fb_.integral();
+      node_.log(fmt::format("feedback (LQG, {} states): {} ticks with a DOF at its limit; integral of the error at the "
+                            "end [{:.3g} {:.3g} {:.3g} {:.3g} {:.3g} {:.3g}] m s / rad s",
+                            fb_.states(), fb_.limited_ticks(), z[0], z[1], z[2], z[3], z[4], z[5]));
+      if (fb_.limited_ticks() > 0) {
+        node_.event(marths_SEVERITY_WARNING, "feedback_limit",
+                    fmt::format("the feedback was at its limit (+-[{:g} {:g} {:g}] m, [{:g} {:g} {:g}] rad) for {} ticks",
+                                fb_.limit()[0], fb_.limit()[1], fb_.limit()[2], fb_.limit()[3], fb_.limit()[4],
+                                fb_.limit()[5], fb_.limited_ticks()),
+                    k_);
+      }
+    }
     const bool ok = stop_ == Stop::done;
     const std::string reason = report_halt();
     if (ramp_started_) {
@@ -749,6 +774,8 @@ class Controller {
   std::unique_ptr<kinematics::Kinematics> kin_;  // nominal geometry
   TargetInterpolator interp_;
   Compensator comp_;
+  Feedback fb_;
+  Vec6 fb_target_{};  // the previous tick's target: what x_meas of this tick answers
 
   dds::Writer<marths_ActuatorCommand> command_writer_;
   dds::Writer<marths_Restoring> restoring_writer_;

@@ -1,4 +1,5 @@
 #include "services/design/feedforward.hpp"
+#include "services/design/json_io.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -9,55 +10,6 @@
 #include <yaml-cpp/yaml.h>
 
 namespace marths::design {
-namespace {
-
-// JSON is read with yaml-cpp (a JSON document is a YAML flow mapping).
-Eigen::MatrixXd read_matrix(const YAML::Node& n, const std::string& file, const std::string& key) {
-  if (!n || !n.IsSequence()) throw std::runtime_error(fmt::format("{}: '{}' must be a list of rows", file, key));
-  const Eigen::Index rows = static_cast<Eigen::Index>(n.size());
-  Eigen::Index cols = -1;
-  Eigen::MatrixXd m;
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const YAML::Node r = n[static_cast<std::size_t>(i)];
-    if (!r.IsSequence()) throw std::runtime_error(fmt::format("{}: '{}' row {} is not a list", file, key, i));
-    if (cols < 0) {
-      cols = static_cast<Eigen::Index>(r.size());
-      m.resize(rows, cols);
-    } else if (static_cast<Eigen::Index>(r.size()) != cols) {
-      throw std::runtime_error(
-          fmt::format("{}: '{}' row {} has {} entries, row 0 has {}", file, key, i, r.size(), cols));
-    }
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      try {
-        m(i, j) = r[static_cast<std::size_t>(j)].as<double>();
-      } catch (const YAML::Exception&) {
-        throw std::runtime_error(fmt::format("{}: '{}'[{}][{}] is not a number", file, key, i, j));
-      }
-    }
-  }
-  return m;
-}
-
-YAML::Node load_json(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) throw std::runtime_error(fmt::format("{}: does not exist", file.string()));
-  try {
-    return YAML::LoadFile(file.string());
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
-  }
-}
-
-std::string json_matrix(const Matrix6& m) {
-  std::string s = "[";
-  for (int i = 0; i < 6; ++i) {
-    s += i ? ",\n      [" : "\n      [";
-    for (int j = 0; j < 6; ++j) s += fmt::format("{}{:.17g}", j ? ", " : "", m(i, j));
-    s += "]";
-  }
-  return s + "]";
-}
-
-}  // namespace
 
 void check_model(const StateSpace& m, const std::string& what) {
   const Eigen::Index n = m.a.rows();
@@ -182,7 +134,7 @@ double max_inverse_error(const StateSpace& m, const Feedforward& ff, double f_ma
 }
 
 void write_controller(const std::filesystem::path& file, const Feedforward& ff, const std::string& source,
-                      const StateSpace& m) {
+                      const StateSpace& m, const std::string& extra) {
   std::string j = "{\n";
   j += "  \"description\": \"marths design: feedforward x_cmd = sum_k G[k] d^k x_target/dt^k (k = 0..order; x, v, a "
        "from numsub, the jerk a difference of a), the series inverse of the identified model H(s) at s = 0: "
@@ -195,6 +147,7 @@ void write_controller(const std::filesystem::path& file, const Feedforward& ff, 
   j += fmt::format("\"0_1hz\": {:.6g}, \"0_2hz\": {:.6g}, \"0_5hz\": {:.6g}, \"0_10hz\": {:.6g}}}\n",
                    max_inverse_error(m, ff, 1.0), max_inverse_error(m, ff, 2.0), max_inverse_error(m, ff, 5.0),
                    max_inverse_error(m, ff, 10.0));
+  if (!extra.empty()) j.insert(j.size() - 1, ",\n" + extra);  // before the last newline
   j += "}\n";
   std::ofstream out(file);
   out << j;

@@ -85,9 +85,10 @@ Matrix6c response(const Feedforward& ff, double f_hz);
 double max_inverse_error(const StateSpace& m, const Feedforward& ff, double f_max_hz, int lines = 101);
 
 // The controller file of `marths design` (JSON): the feedforward matrices,
-// where they came from, and how well they invert the model.
+// where they came from, and how well they invert the model; `extra`: more
+// members (JSON text, e.g. lqg.hpp's feedback_json), or empty.
 void write_controller(const std::filesystem::path& file, const Feedforward& ff, const std::string& source,
-                      const StateSpace& m);
+                      const StateSpace& m, const std::string& extra = "");
 
 // A controller file of marths design, or a model.json of marths sysid (then
 // designed here with the default order). Throws naming the file and field.

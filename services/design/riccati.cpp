@@ -43,8 +43,6 @@ DareResult solve_dare(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const 
   return res;
 }
 
-namespace {
-
 // Diagonal similarity D^-1 M D with powers of two that makes row and column
 // norms alike (Parlett-Reinsch, as LAPACK's gebal without permutation).
 // marths sysid's companion form has entries from 1 to 1e9; Eigen's matrix
@@ -72,8 +70,6 @@ Eigen::VectorXd balance(Eigen::MatrixXd& m) {
   }
   return d;
 }
-
-}  // namespace
 
 void zoh(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double dt, Eigen::MatrixXd& ad, Eigen::MatrixXd& bd) {
   const Eigen::Index n = a.rows(), m = b.cols();

@@ -1,5 +1,5 @@
 // Discrete algebraic Riccati equation, for the LQR and Kalman halves of the
-// LQG/LTR feedback (issue 9; the feedback itself is not wired yet):
+// LQG/LTR feedback (services/design/lqg.hpp):
 //   X = A' X A - A' X B (R + B' X B)^-1 B' X A + Q,
 // by the structured doubling algorithm (Chu, Fan, Lin 2005), quadratically
 // convergent, with no eigenvector sort (unlike the Schur method of
@@ -23,6 +23,11 @@ struct DareResult {
 // max_iterations (with the last relative change).
 DareResult solve_dare(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& q,
                       const Eigen::MatrixXd& r, int max_iterations = 100, double tolerance = 1e-13);
+
+// Balances m in place by a diagonal similarity with powers of two
+// (m <- D^-1 m D, row and column norms alike; Parlett-Reinsch, as LAPACK's
+// gebal without permutation) and returns D's diagonal.
+Eigen::VectorXd balance(Eigen::MatrixXd& m);
 
 // ZOH: Ad = e^(A dt), Bd = int_0^dt e^(A s) ds B (one matrix exponential of
 // the augmented [[A B], [0 0]] dt).

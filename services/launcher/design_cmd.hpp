@@ -9,11 +9,14 @@ struct DesignOptions {
   std::filesystem::path out;    // the controller file (JSON)
   int order = 3;                // highest target derivative the feedforward uses
   double band_hz = 5.0;         // G fitted to H^-1 over 0..band
+  std::filesystem::path weights;  // YAML with an lqg section: also design the feedback (ff+fb)
+  double control_rate_hz = 0;   // the feedback's rate; 0: the model's fit.control_rate_hz
 };
 
 // `marths design MODEL --out CONTROLLER`: the feedforward inverse of the
 // identified model (services/design/feedforward.hpp), written for the
-// controller (controller.model), with how well it inverts the model.
+// controller (controller.model), with how well it inverts the model; with
+// --weights also the LQG/LTR feedback (services/design/lqg.hpp) and its margins.
 int design(const DesignOptions& options);
 
 }  // namespace marths::launcher

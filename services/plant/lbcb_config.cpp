@@ -1,6 +1,7 @@
 #include "services/plant/lbcb_config.hpp"
 
 #include "common/lbcb_geometry.hpp"
+#include "services/plant/uncertainty.hpp"
 
 namespace marths::plant {
 
@@ -29,6 +30,11 @@ LbcbPlantParams lbcb_params_from(const TestDefinition& t) {
   p.column.poisson = c.poisson;
   p.column.beta = c.lateral_damping / c.lateral_stiffness;
   p.seed = t.plant.seed;
+  if (t.plant.uncertainty) {
+    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
+    apply_uncertainty(d, p.actuator);
+    p.column.lateral_stiffness *= d.stiffness_factor;
+  }
   return p;
 }
 

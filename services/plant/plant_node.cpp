@@ -24,9 +24,19 @@
 #include "services/plant/lbcb_config.hpp"
 #include "services/plant/lbcb_plant.hpp"
 #include "services/plant/plant_model.hpp"
+#include "services/plant/uncertainty.hpp"
 
 namespace marths::plant {
 namespace {
+
+std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
+  std::array<ActuatorParams, 6> a{};
+  for (int i = 0; i < 6; ++i) {
+    const ActuatorConfig& c = t.plant.actuator[i];
+    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp};
+  }
+  return a;
+}
 
 PlantParams params_from(const TestDefinition& t) {
   PlantParams p;
@@ -39,6 +49,11 @@ PlantParams params_from(const TestDefinition& t) {
     p.ext[i] = {t.plant.ext.range[i], t.plant.ext.noise_std[i], t.plant.ext.bits};
   }
   p.seed = t.plant.seed;
+  if (t.plant.uncertainty) {  // as lbcb_params_from does for the box
+    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
+    apply_uncertainty(d, p.actuator);
+    for (SpecimenParams& s : p.specimen) s.stiffness *= d.stiffness_factor;
+  }
   return p;
 }
 
@@ -80,6 +95,11 @@ class PlantNode {
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
       node_.finish(marths_SERVICE_FAILED, {});
       return 2;
+    }
+    if (t_.plant.uncertainty) {
+      // What this plant drew: an Event (recorded, and logged).
+      const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_)));
+      node_.event(marths_SEVERITY_INFO, "plant_uncertainty", drew);
     }
     publish_scan();  // the rest state, before any command (command_tick 0)
     if (node_.mode() == Mode::lockstep) {

@@ -1,0 +1,109 @@
+#include "services/controller/feedback.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "services/design/lqg.hpp"
+
+namespace marths::controller {
+namespace {
+
+std::vector<double> row_major(const Eigen::MatrixXd& m) {
+  std::vector<double> v(static_cast<std::size_t>(m.rows() * m.cols()));
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j) v[static_cast<std::size_t>(i * m.cols() + j)] = m(i, j);
+  return v;
+}
+
+}  // namespace
+
+Feedback::Feedback(const design::FeedbackMatrices& m, double control_dt) {
+  const Eigen::Index n = m.ad.rows();
+  if (n < 1 || m.ad.cols() != n || m.bd.rows() != n || m.bd.cols() != 6 || m.c.rows() != 6 || m.c.cols() != n ||
+      m.m.rows() != n || m.m.cols() != 6 || m.kx.rows() != 6 || m.kx.cols() != n || m.kz.rows() != 6 || m.kz.cols() != 6)
+    throw std::runtime_error(fmt::format("feedback: matrix sizes do not agree ({} states)", n));
+  if (std::abs(m.dt - control_dt) > 1e-9 * control_dt)
+    throw std::runtime_error(fmt::format("feedback: designed for a control period of {:.9g} s ({:.6g} Hz), the test "
+                                         "runs at {:.9g} s ({:.6g} Hz): design it again at rates.control",
+                                         m.dt, 1.0 / m.dt, control_dt, 1.0 / control_dt));
+  n_ = static_cast<int>(n);
+  dt_ = m.dt;
+  ad_ = row_major(m.ad);
+  bd_ = row_major(m.bd);
+  c_ = row_major(m.c);
+  m_ = row_major(m.m);
+  kx_ = row_major(m.kx);
+  kz_ = row_major(m.kz);
+  xi_.assign(static_cast<std::size_t>(n), 0.0);
+  xh_.assign(static_cast<std::size_t>(n), 0.0);
+  for (int i = 0; i < 6; ++i) limit_[static_cast<std::size_t>(i)] = m.limit[static_cast<std::size_t>(i)];
+}
+
+void Feedback::reset() noexcept {
+  for (double& x : xi_) x = 0.0;
+  for (double& x : xh_) x = 0.0;
+  z_.fill(0.0);
+}
+
+void Feedback::update(const Vec6& e, Vec6& u) noexcept {
+  if (n_ == 0) {
+    u.fill(0.0);
+    return;
+  }
+  const std::size_t n = static_cast<std::size_t>(n_);
+  // innovation e - C xi
+  Vec6 innov{};
+  for (std::size_t i = 0; i < 6; ++i) {
+    double s = 0.0;
+    const double* c = &c_[i * n];
+    for (std::size_t j = 0; j < n; ++j) s += c[j] * xi_[j];
+    innov[i] = e[i] - s;
+  }
+  for (std::size_t j = 0; j < n; ++j) {
+    double s = xi_[j];
+    const double* m = &m_[j * 6];
+    for (std::size_t i = 0; i < 6; ++i) s += m[i] * innov[i];
+    xh_[j] = s;
+  }
+  bool limited = false;
+  for (std::size_t i = 0; i < 6; ++i) {
+    double s = 0.0;
+    const double* k = &kx_[i * n];
+    for (std::size_t j = 0; j < n; ++j) s += k[j] * xh_[j];
+    const double* kz = &kz_[i * 6];
+    for (std::size_t j = 0; j < 6; ++j) s += kz[j] * z_[j];
+    const double lim = limit_[i];
+    if (s > lim || s < -lim) {
+      s = s > lim ? lim : -lim;
+      limited = true;
+    }
+    // A non-finite u (it cannot come from finite inputs and a finite
+    // design) stays non-finite: the node's checks after it trip on it.
+    u[i] = s;
+  }
+  for (std::size_t j = 0; j < n; ++j) {
+    double s = 0.0;
+    const double* a = &ad_[j * n];
+    for (std::size_t k = 0; k < n; ++k) s += a[k] * xh_[k];
+    const double* b = &bd_[j * 6];
+    for (std::size_t i = 0; i < 6; ++i) s -= b[i] * u[i];
+    xi_[j] = s;
+  }
+  // Integrate only while nothing is at its limit: Kz couples the DOFs, so
+  // one saturated DOF could wind the others' integrals up.
+  if (!limited) {
+    for (std::size_t i = 0; i < 6; ++i) z_[i] += dt_ * e[i];
+  } else {
+    limited_ticks_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+Feedback make_feedback(const std::string& mode, const std::filesystem::path& model, double control_dt) {
+  if (mode != "ff+fb") return Feedback();
+  if (model.empty()) throw std::runtime_error("controller.compensation ff+fb needs controller.model (marths design --weights)");
+  return Feedback(design::load_feedback(model), control_dt);
+}
+
+}  // namespace marths::controller

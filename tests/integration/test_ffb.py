@@ -1,0 +1,141 @@
+"""Feedforward-feedback (LQG/LTR) compensation end to end, lockstep, DDS
+domains 110-112.
+
+`marths design` with the checked-in weights (data/models/paper-sdof-lqg.yaml)
+on the checked-in model of the paper rig, then the paper example with
+controller.compensation=ff+fb, on the nominal emulator and on five plants
+drawn by plant.uncertainty.seed. Bounds are what is measured plus a stated
+margin (the numbers are in the README's ff+fb section):
+  nominal, whole record:  RMS (Eq. 5) < RMS_NOMINAL %, |J1| < 1 ms;
+  perturbed, seeds 1-5, the first PERTURBED_DURATION s of the record (the
+  strong motion of El Centro is in its first 15 s; the whole record costs
+  about 40 s a run in lockstep, five of them would exceed the test budget):
+  stable (the run completes, no interlock) and RMS < 1.5 % (the issue's goal).
+The issue's nominal goal, RMS < 0.5 %, is not reached on this emulator: the
+string pots' noise alone is about 0.6 % of the target's RMS (README).
+"""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+import unittest
+
+import numpy as np
+
+BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
+SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
+EXAMPLE = os.path.join(SRC, "deploy/examples/paper-sdof.yaml")
+MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
+WEIGHTS = os.path.join(SRC, "data/models/paper-sdof-lqg.yaml")
+RMS_NOMINAL = 0.75        # measured: see the README (ff+fb section)
+PERTURBED_DURATION = "15 s"
+SEEDS = [1, 2, 3, 4, 5]
+
+
+def design(tmp, weights=True):
+    ctl = os.path.join(tmp, "controller.json")
+    cmd = [os.path.join(BIN, "marths"), "design", MODEL, "--out", ctl]
+    if weights:
+        cmd += ["--weights", WEIGHTS]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if r.returncode != 0:
+        raise AssertionError(r.stdout + r.stderr)
+    print(r.stdout, file=sys.stderr)
+    return ctl
+
+
+def run(tmp, name, domain, sets):
+    out = os.path.join(tmp, name)
+    t0 = time.monotonic()
+    r = subprocess.run([os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", out, "--mode", "lockstep",
+                        "--no-progress", "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
+                       capture_output=True, text=True, timeout=170)
+    return r, out, time.monotonic() - t0
+
+
+def low_band_error_pct(out, f_max=20.0):
+    d = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
+    t, e = d["x_target_0"], d["x_meas_0"] - d["x_target_0"]
+    ef = np.fft.rfft(e)
+    ef[np.fft.rfftfreq(len(e), 1 / 1024.0) >= f_max] = 0
+    low = np.fft.irfft(ef, len(e))
+    return 100 * np.sqrt(np.sum(low ** 2) / np.sum(t ** 2))
+
+
+class FeedforwardFeedback(unittest.TestCase):
+    def setUp(self):
+        self.tmp = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"marths_ffb_{os.getpid()}")
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        os.makedirs(self.tmp)
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def test_ff_fb_paper_example(self):
+        ctl = design(self.tmp)
+        with open(ctl) as f:
+            c = json.load(f)
+        fb, mg = c["feedback"], c["margins"]
+        self.assertEqual(fb["control_rate_hz"], 4096)
+        self.assertLess(fb["riccati"]["max_closed_loop_pole"], 1.0)
+        self.assertEqual(len(mg["phase_margin_deg"]), 6)
+        self.assertGreater(mg["disk_alpha"], 0.4)
+        r, out, secs = run(self.tmp, "ffb", 110, ["controller.compensation=ff+fb", f"controller.model={ctl}"])
+        self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps_completed"], s["steps_planned"])
+        low = low_band_error_pct(out)
+        print(f"ff+fb: RMS {s['rms_error_pct']:.3f} %, peak {s['peak_error_pct']:.2f} %, J1 {s['j1_delay_ms']:.3f} ms, "
+              f"error below 20 Hz {low:.3f} % ({secs:.0f} s wall, lockstep)", file=sys.stderr)
+        self.assertLess(s["rms_error_pct"], RMS_NOMINAL)
+        self.assertLess(abs(s["j1_delay_ms"]), 1.0)
+        self.assertEqual(subprocess.run(["/usr/bin/python3", os.path.join(SRC, "tests/integration/check_run.py"),
+                                         out]).returncode, 0)
+        with open(os.path.join(out, "controller.log")) as f:
+            log = f.read()
+        self.assertIn("feedback (LQG, 24 states)", log)
+
+    def test_perturbed_plants(self):
+        ctl = design(self.tmp)
+        draws = set()
+        for seed in SEEDS:
+            r, out, secs = run(self.tmp, f"seed{seed}", 111,
+                               ["controller.compensation=ff+fb", f"controller.model={ctl}",
+                                f"plant.uncertainty.seed={seed}", f"test.duration={PERTURBED_DURATION}"])
+            self.assertEqual(r.returncode, 0, f"seed {seed}: " + r.stdout[-2000:] + r.stderr[-2000:])
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+            self.assertEqual(s["steps_completed"], s["steps_planned"], f"seed {seed}")
+            with open(os.path.join(out, "plant.log")) as f:
+                m = re.search(r"plant\.uncertainty\.seed (\d+): (.*)", f.read())
+            self.assertIsNotNone(m, f"seed {seed}: the plant does not say what it drew")
+            self.assertEqual(int(m.group(1)), seed)
+            draws.add(m.group(2))
+            print(f"seed {seed}: RMS {s['rms_error_pct']:.3f} %, peak {s['peak_error_pct']:.2f} %, "
+                  f"J1 {s['j1_delay_ms']:.3f} ms ({secs:.0f} s wall); {m.group(2)}", file=sys.stderr)
+            self.assertLess(s["rms_error_pct"], 1.5, f"seed {seed}")
+        self.assertEqual(len(draws), len(SEEDS))  # five different plants
+
+    def test_bad_settings_are_named(self):
+        ff_only = design(self.tmp, weights=False)
+        r, _, _ = run(self.tmp, "bad1", 112, ["controller.compensation=ff+fb", f"controller.model={ff_only}"])
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no 'feedback' section", r.stdout + r.stderr)
+        r, _, _ = run(self.tmp, "bad2", 112, ["controller.compensation=ff+fb"])
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("controller.model", r.stdout + r.stderr)
+        ctl = design(self.tmp)
+        r, _, _ = run(self.tmp, "bad3", 112, ["controller.compensation=ff+fb", f"controller.model={ctl}",
+                                              "rates.control=2048 Hz"])
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("design it again at rates.control", r.stdout + r.stderr)
+
+
+if __name__ == "__main__":
+    suite = unittest.TestSuite([FeedforwardFeedback(n) for n in sys.argv[1:]] or
+                               unittest.defaultTestLoader.loadTestsFromTestCase(FeedforwardFeedback))
+    sys.exit(0 if unittest.TextTestRunner(verbosity=2).run(suite).wasSuccessful() else 1)
