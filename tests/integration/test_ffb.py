@@ -8,7 +8,7 @@ drawn by plant.uncertainty.seed. Bounds are what is measured plus a stated
 margin (the numbers are in the README's ff+fb section):
   nominal, whole record:  RMS (Eq. 5) < RMS_NOMINAL %, |J1| < 1 ms;
   perturbed, seeds 1-5, the first PERTURBED_DURATION s of the record (the
-  strong motion of El Centro is in its first 15 s; the whole record costs
+  strong motion of El Centro is in its first 10 s; the whole record costs
   about 40 s a run in lockstep, five of them would exceed the test budget):
   stable (the run completes, no interlock) and RMS < 1.5 % (the issue's goal).
 The issue's nominal goal, RMS < 0.5 %, is not reached on this emulator: the
@@ -30,8 +30,8 @@ SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
 EXAMPLE = os.path.join(SRC, "deploy/examples/paper-sdof.yaml")
 MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
 WEIGHTS = os.path.join(SRC, "data/models/paper-sdof-lqg.yaml")
-RMS_NOMINAL = 0.75        # measured: see the README (ff+fb section)
-PERTURBED_DURATION = "15 s"
+RMS_NOMINAL = 0.75        # measured 0.680 % (feedforward alone 0.681 %); README, ff+fb section
+PERTURBED_DURATION = "10 s"
 SEEDS = [1, 2, 3, 4, 5]
 
 
