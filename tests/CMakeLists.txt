@@ -194,6 +194,6 @@ target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
 # five perturbed plants (domains 110-112).
 foreach(name test_ff_fb_paper_example test_perturbed_plants test_bad_settings_are_named)
   add_test(NAME py.FeedforwardFeedback.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_ffb.py ${name})
-  set_tests_properties(py.FeedforwardFeedback.${name} PROPERTIES LABELS dds TIMEOUT 240
+  set_tests_properties(py.FeedforwardFeedback.${name} PROPERTIES LABELS dds TIMEOUT 300
     ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()

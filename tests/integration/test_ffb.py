@@ -52,7 +52,7 @@ def run(tmp, name, domain, sets):
     t0 = time.monotonic()
     r = subprocess.run([os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", out, "--mode", "lockstep",
                         "--no-progress", "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
-                       capture_output=True, text=True, timeout=170)
+                       capture_output=True, text=True, timeout=280)  # the whole record: 112 s loaded, 180 s very loaded
     return r, out, time.monotonic() - t0
 
 
