@@ -245,8 +245,11 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   {
     Fields f = top.sub("controller");
     // none: x_cmd = x_target; feedforward: the inverse model of
-    // controller.model (marths design's file, or marths sysid's model.json).
-    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward"});
+    // controller.model (marths design's file, or marths sysid's model.json);
+    // extrapolation: the classical baseline, the target extrapolated over
+    // the model's delay (services/controller/baseline_compensator.hpp).
+    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward", "extrapolation"});
+    t.controller.derivative_lowpass_hz = f.number("derivative_lowpass", 0.0, "frequency", 0.0, 1e4);
     if (const std::string m = f.text("model", ""); !m.empty()) {
       const std::filesystem::path mp(m);
       t.controller.model = mp.is_absolute() ? mp : (base / mp).lexically_normal();

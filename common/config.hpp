@@ -127,6 +127,7 @@ struct TestDefinition {
     std::string compensation = "none";
     std::filesystem::path calibration;  // marths calibrate's file; empty: nominal geometry
     std::filesystem::path model;        // marths design's file or marths sysid's model.json
+    double derivative_lowpass_hz = 0.0;  // low-pass of the target's a and j in the compensator (0: off)
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
     Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
     double velocity_limit = 0.5;  // |d stroke_cmd / dt| beyond this trips it (m/s; rad/s for axis rotations)

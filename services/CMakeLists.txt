@@ -91,7 +91,8 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py DESTINATION share/
 
 # Compensator design (paper 3.3 iv): the feedforward inverse of marths
 # sysid's model; `marths design` writes it, the controller runs it.
-add_library(marths_design design/feedforward.cpp design/riccati.cpp controller/compensator.cpp)
+add_library(marths_design design/feedforward.cpp design/riccati.cpp controller/compensator.cpp
+            controller/baseline_compensator.cpp)
 target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_design PUBLIC Eigen3::Eigen PRIVATE yaml-cpp fmt::fmt)
 marths_warnings(marths_design)

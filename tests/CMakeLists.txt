@@ -184,3 +184,12 @@ foreach(name test_feedforward_paper_example test_bad_settings_are_named)
 endforeach()
 marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
+# The classical baseline compensator (extrapolation over the identified delay), math only.
+marths_test(test_baseline_compensator unit unit/test_baseline_compensator.cpp)
+target_link_libraries(test_baseline_compensator PRIVATE marths_design)
+# The multi-axial case (3D frame, x-y ground motion, six DOF on the box) with
+# feedforward end to end (domain 120).
+add_test(NAME py.Multiaxial.test_feedforward_every_dof_under_1_5_pct
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_multiaxial.py test_feedforward_every_dof_under_1_5_pct)
+set_tests_properties(py.Multiaxial.test_feedforward_every_dof_under_1_5_pct PROPERTIES LABELS dds TIMEOUT 200
+  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "services/controller/baseline_compensator.hpp"
 #include "services/design/feedforward.hpp"
 
 namespace marths::controller {
@@ -17,13 +18,29 @@ Compensator::Compensator(const design::Feedforward& ff, double sim_dt)
       for (int c = 0; c < 6; ++c) g_[k][static_cast<std::size_t>(i * 6 + c)] = ff.g[k](i, c);
 }
 
-Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt) {
+void Compensator::set_lowpass(double lowpass_hz) {
+  if (!std::isfinite(lowpass_hz) || lowpass_hz < 0.0)
+    throw std::runtime_error(fmt::format("compensator: low-pass {} Hz must be >= 0 (0: off)", lowpass_hz));
+  lowpass_hz_ = lowpass_hz;
+  alpha_n_ = 0;
+}
+
+Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt,
+                             double lowpass_hz) {
   if (mode == "none") return Compensator();
+  Compensator c;
   if (mode == "feedforward") {
     if (model.empty()) throw std::runtime_error("controller.compensation feedforward needs controller.model");
-    return Compensator(design::load_feedforward(model), sim_dt);
+    c = Compensator(design::load_feedforward(model), sim_dt);
+  } else if (mode == "extrapolation") {  // the classical baseline (baseline_compensator.hpp)
+    if (model.empty()) throw std::runtime_error("controller.compensation extrapolation needs controller.model");
+    c = Compensator(load_extrapolation(model), sim_dt);
   }
-  throw std::runtime_error(fmt::format("controller.compensation '{}' is not one of none, feedforward", mode));
+  if (c.active()) {
+    c.set_lowpass(lowpass_hz);
+    return c;
+  }
+  throw std::runtime_error(fmt::format("controller.compensation '{}' is not one of none, feedforward, extrapolation", mode));
 }
 
 }  // namespace marths::controller

@@ -9,7 +9,9 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <string>
 
 #include "services/controller/controller_model.hpp"
@@ -25,6 +27,17 @@ class Compensator {
   Compensator() = default;  // none: x_cmd unchanged
   // G[k] row-major, k = 0..order; sim_dt: the step the jerk is differenced over.
   Compensator(const design::Feedforward& ff, double sim_dt);
+
+  // A first-order low-pass at lowpass_hz (0: off) on the target's a and j
+  // before G2 and G3, run at the control tick. Why: numsub's a carries the
+  // measured restoring force unfiltered (a = M^-1 (... - r_meas)), so G2 a
+  // closes a loop command -> box -> load cells -> a -> command with no
+  // integration in it; where the model's mass is small against the
+  // platform's inertia and the box's high modes (the multi-axial case: rocking
+  // and torsion about a corner) that loop grew at about 120 Hz and tripped
+  // the velocity interlock. G2 a is a fraction of a percent of x at the
+  // structure's frequencies, so the filter's lag there costs little.
+  void set_lowpass(double lowpass_hz);
 
   bool active() const noexcept { return active_; }
 
@@ -46,6 +59,7 @@ class Compensator {
   // k to k+1, or by the interpolator's Taylor prediction while k+1 is
   // missing), the jerk (a_{k+1} - a_k)/dt over the step (0 while predicting).
   // j is fractional while a hold or resume changes the test's time rate.
+  // (const for its callers; the low-pass's state is the one thing it changes.)
   void apply(const TargetInterpolator& in, double j, Vec6& x_cmd) const noexcept {
     if (!active_) return;
     const double n = static_cast<double>(in.ticks_per_step());
@@ -65,6 +79,18 @@ class Compensator {
         a[i] = f.a[i];
       }
     }
+    if (lowpass_hz_ > 0.0) {
+      if (alpha_n_ != in.ticks_per_step()) {  // once: the tick is the step over ticks_per_step
+        alpha_n_ = in.ticks_per_step();
+        alpha_ = 1.0 - std::exp(-2.0 * std::numbers::pi * lowpass_hz_ * dt_ / n);
+      }
+      for (int i = 0; i < 6; ++i) {
+        af_[i] += alpha_ * (a[i] - af_[i]);
+        jf_[i] += alpha_ * (jerk[i] - jf_[i]);
+      }
+      a = af_;
+      jerk = jf_;
+    }
     const Vec6 x = x_cmd;
     apply(x, v, a, jerk, x_cmd);
   }
@@ -74,11 +100,16 @@ class Compensator {
   int order_ = 0;
   double dt_ = 1.0;
   std::array<std::array<double, 36>, 4> g_{};
+  double lowpass_hz_ = 0.0;
+  mutable double alpha_ = 1.0;
+  mutable int alpha_n_ = 0;
+  mutable Vec6 af_{}, jf_{};  // the filtered a and j (the target starts at rest)
 };
 
 // From the test definition's controller.compensation and controller.model
 // (marths design's file or marths sysid's model.json). Throws naming the
-// file and what is wrong with it.
-Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt);
+// file and what is wrong with it. lowpass_hz: controller.derivative_lowpass.
+Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt,
+                             double lowpass_hz = 0.0);
 
 }  // namespace marths::controller
