@@ -48,6 +48,12 @@ structure:
 
 controller:
   compensation: none
+  # The feedforward's and the extrapolation's a and j through a 10 Hz
+  # low-pass: numsub's a carries the measured restoring force unfiltered, and
+  # here (a light floor about its corner against the platform's inertia) the
+  # G2 a path closed a loop through the box that grew at about 120 Hz and
+  # tripped the velocity interlock (services/controller/compensator.hpp).
+  derivative_lowpass: 10 Hz
   target_late_hold: 100 ms
   stroke_limit: [50.8 mm, 50.8 mm, 25.4 mm, 25.4 mm, 25.4 mm, 25.4 mm]
   pose_limit: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
