@@ -44,11 +44,25 @@ EXT_RANGE = 0.0508  # plant.ext.range of the examples (m), 16 bit over +-range
 EXT_BITS = 16
 
 
-def run(cmd, **kw):
+def run(cmd, may_fail=False, **kw):
     r = subprocess.run(cmd, capture_output=True, text=True, **kw)
-    if r.returncode != 0:
+    if r.returncode != 0 and not may_fail:
         sys.exit(f"compare_compensation: {' '.join(cmd)} failed (exit {r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
-    return r.stdout
+    return r.stdout if not may_fail else r
+
+
+def stop_reason(run_dir):
+    """The controller's or the plant's first fatal line, for a run that stopped early."""
+    for word in ("fatal", "error"):  # an interlock first: a peer lost is its consequence
+        for name in ("controller.log", "plant.log", "numsub.log"):
+            try:
+                with open(os.path.join(run_dir, name)) as f:
+                    for line in f:
+                        if word in line:
+                            return line.strip()
+            except OSError:
+                pass
+    return "stopped early"
 
 
 def resolution(bin_dir):
@@ -106,7 +120,7 @@ def metrics(t, tgt, meas):
     return out
 
 
-def plots(case, modes, data, counted, out_dir):
+def plots(case, modes, data, counted, out_dir, ref, stopped):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -114,27 +128,30 @@ def plots(case, modes, data, counted, out_dir):
     colors = {m: c for m, c in zip(modes, ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"])}
     # Fig. 9: tracking (a window around the target's largest excursion) and error.
     fig, ax = plt.subplots(len(dofs), 2, figsize=(13, 2.3 * len(dofs) + 0.8), squeeze=False)
-    t0 = data[modes[0]][0]
+    t0 = data[ref][0]
+    label = {m: (f"{m} (stopped at {stopped[m][0]:.1f} s)" if m in stopped else m) for m in modes}
     for r, i in enumerate(dofs):
-        tgt = data[modes[0]][1][:, i]
+        tgt = data[ref][1][:, i]
         c = t0[int(np.argmax(np.abs(tgt)))]
         w = (t0 >= c - 1.0) & (t0 <= c + 1.0)
         a = ax[r][0]
-        a.plot(t0[w], UNIT[i] * tgt[w], "k-", lw=2.2, label="target")
+        # Each mode's own target (the hybrid response differs by mode): dashed, measured solid.
         for m in modes:
             t, tg, me = data[m]
             ww = (t >= c - 1.0) & (t <= c + 1.0)
-            a.plot(t[ww], UNIT[i] * me[ww, i], "-", color=colors[m], lw=1.0, label=f"measured, {m}")
+            a.plot(t[ww], UNIT[i] * tg[ww, i], "--", color="k" if m == ref else colors[m], lw=2.0 if m == ref else 1.2,
+                   label=f"target, {label[m]}")
+            a.plot(t[ww], UNIT[i] * me[ww, i], "-", color=colors[m], lw=1.0, label=f"measured, {label[m]}")
         a.set_ylabel(f"{DOF[i]} ({UNIT_NAME[i]})")
         a.grid(alpha=0.3)
         b = ax[r][1]
         for m in modes:
             t, tg, me = data[m]
-            b.plot(t, UNIT[i] * (me[:, i] - tg[:, i]), "-", color=colors[m], lw=0.6, label=m)
+            b.plot(t, UNIT[i] * (me[:, i] - tg[:, i]), "-", color=colors[m], lw=0.6, label=label[m])
         b.set_ylabel(f"error {DOF[i]} ({UNIT_NAME[i]})")
         b.grid(alpha=0.3)
         if r == 0:
-            a.set_title("tracking: target and measured (2 s around the largest target)")
+            a.set_title("tracking: target (dashed) and measured, 2 s around the largest target")
             b.set_title("tracking error, measured - target")
             a.legend(fontsize=7, loc="best")
             b.legend(fontsize=7, loc="best")
@@ -153,7 +170,7 @@ def plots(case, modes, data, counted, out_dir):
         lim = 0.0
         for m in modes:
             t, tg, me = data[m]
-            a.plot(UNIT[i] * tg[:, i], UNIT[i] * me[:, i], "-", color=colors[m], lw=0.5, label=m)
+            a.plot(UNIT[i] * tg[:, i], UNIT[i] * me[:, i], "-", color=colors[m], lw=0.5, label=label[m])
             lim = max(lim, UNIT[i] * np.abs(tg[:, i]).max(), UNIT[i] * np.abs(me[:, i]).max())
         a.plot([-lim, lim], [-lim, lim], "k--", lw=0.8)
         a.set_xlim(-lim, lim)
@@ -184,6 +201,8 @@ def main():
     ap.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
     ap.add_argument("--set", action="append", default=[], help="more --set KEY=VALUE for every run")
     ap.add_argument("--plots-only", action="store_true", help="use the runs already in --out")
+    ap.add_argument("--no-recorder", action="store_true", help="runs without marths-recorder (timeseries.csv is enough here)")
+    ap.add_argument("--reuse", action="store_true", help="run only the cases and modes that have no summary.json yet")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     ctl = a.controller
@@ -195,28 +214,37 @@ def main():
     results = {"resolution": dict(zip(DOF, res.tolist())), "controller": os.path.abspath(ctl), "cases": {}}
     lines = ["| case | mode | DOF | target peak | RMS error (Eq. 5) | peak error | J1 |", "|---|---|---|---|---|---|---|"]
     for case in a.cases:
-        data = {}
+        data, stopped = {}, {}
         for m in a.modes:
             rd = os.path.join(a.out, case, m)
-            if not a.plots_only:
+            if not a.plots_only and not (a.reuse and os.path.exists(os.path.join(rd, "summary.json"))):
                 cmd = [os.path.join(a.bin, "marths"), "run", CASES[case], "--out", rd, "--mode", "lockstep",
                        "--no-progress", "--set", f"test.domain_id={a.domain}", "--set", f"controller.compensation={m}"]
+                if a.no_recorder:
+                    cmd.append("--no-recorder")
                 if m != "none":
                     cmd += ["--set", f"controller.model={os.path.abspath(ctl)}"]
                 for s in a.set:
                     cmd += ["--set", s]
                 print(f"compare_compensation: {case} / {m} ...", file=sys.stderr, flush=True)
-                run(cmd)
+                run(cmd, may_fail=True)
             with open(os.path.join(rd, "summary.json")) as f:
                 s = json.load(f)
             if s["steps_completed"] != s["steps_planned"]:
-                sys.exit(f"compare_compensation: {rd}: {s['steps_completed']} of {s['steps_planned']} steps")
+                # Not a failure of the comparison: an unstable mode is a result. Its rows say so.
+                stopped[m] = (s["steps_completed"] / s["sim_rate_hz"], stop_reason(rd))
             data[m] = load(rd)
-        tgt = data[a.modes[0]][1]
+        full = [m for m in a.modes if m not in stopped] or a.modes
+        tgt = data[full[0]][1]
         peaks = np.abs(tgt).max(axis=0)
         counted = peaks > 100 * res
-        results["cases"][case] = {"counted_dofs": [DOF[i] for i in range(6) if counted[i]], "modes": {}}
+        results["cases"][case] = {"counted_dofs": [DOF[i] for i in range(6) if counted[i]], "modes": {},
+                                  "stopped": {m: {"at_s": t, "reason": why} for m, (t, why) in stopped.items()}}
         for m in a.modes:
+            if m in stopped:
+                t, why = stopped[m]
+                lines.append(f"| {case} | {m} | all | | stopped at t = {t:.2f} s: {why} | | |")
+                continue
             mm = metrics(*data[m])
             results["cases"][case]["modes"][m] = dict(zip(DOF, mm))
             for i in range(6):
@@ -229,7 +257,7 @@ def main():
                    f"{UNIT[i] * 100 * res[i]:.4f})" for i in range(6) if not counted[i] and peaks[i] > 0]
         if skipped:
             results["cases"][case]["below_threshold"] = skipped
-        plots(case, a.modes, data, counted, a.out)
+        plots(case, a.modes, data, counted, a.out, full[0], stopped)
     text = "\n".join(lines) + "\n"
     with open(os.path.join(a.out, "table.md"), "w") as f:
         f.write(text)
