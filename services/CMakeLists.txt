@@ -95,7 +95,7 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py DESTINATION share/
 # Compensator design (paper 3.3 iv): the feedforward inverse of marths
 # sysid's model; `marths design` writes it, the controller runs it.
 add_library(marths_design design/json_io.cpp design/feedforward.cpp design/riccati.cpp design/lqg.cpp
-  controller/compensator.cpp controller/feedback.cpp)
+  controller/compensator.cpp controller/feedback.cpp controller/baseline_compensator.cpp)
 target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_design PUBLIC Eigen3::Eigen PRIVATE yaml-cpp fmt::fmt)
 marths_warnings(marths_design)
