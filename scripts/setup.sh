@@ -9,7 +9,7 @@ packages=(
   build-essential cmake pkg-config
   cyclonedds-dev cyclonedds-tools          # DDS C API, idlc, ddsperf
   libsundials-dev                          # ARKODE / CVODE 6.4
-  libsuitesparse-dev                       # KLU sparse solver
+  libsuitesparse-dev                       # KLU and CHOLMOD sparse solvers
   libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev
   libhdf5-dev                              # the recorder's MAT v7.3 files
   libceres-dev                             # calibration, sysid fit (least squares)
