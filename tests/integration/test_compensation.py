@@ -12,45 +12,30 @@ test_end_to_end asserts 7-12 % and 12-17 ms). Bounds:
 """
 import json
 import os
-import shutil
 import subprocess
 import sys
 import unittest
 
-import numpy as np
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compensation_testlib import MARTHS, SRC, PAPER_EXAMPLE as EXAMPLE, TmpDirTest, design, low_band_error_pct, \
+    run_lockstep  # noqa: E402
 
-BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
-SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
 DOMAIN = 100
-EXAMPLE = os.path.join(SRC, "deploy/examples/paper-sdof.yaml")
-MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
 
 
-class Compensation(unittest.TestCase):
-    def setUp(self):
-        self.tmp = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"marths_comp_{os.getpid()}")
-        shutil.rmtree(self.tmp, ignore_errors=True)
-        os.makedirs(self.tmp)
-
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
+class Compensation(TmpDirTest):
+    tmp_name = "marths_comp"
 
     def test_feedforward_paper_example(self):
-        ctl = os.path.join(self.tmp, "controller.json")
-        r = subprocess.run([os.path.join(BIN, "marths"), "design", MODEL, "--out", ctl],
-                           capture_output=True, text=True, timeout=60)
-        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        ctl = design(self.tmp)
         with open(ctl) as f:
             c = json.load(f)
         self.assertEqual(c["feedforward"]["order"], 3)
         self.assertLess(c["check"]["0_5hz"], 0.01)
 
         out = os.path.join(self.tmp, "ff")
-        r = subprocess.run(
-            [os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress",
-             "--set", f"test.domain_id={DOMAIN}", "--set", "controller.compensation=feedforward",
-             "--set", f"controller.model={ctl}"],
-            capture_output=True, text=True, timeout=170)
+        r = run_lockstep(EXAMPLE, out, DOMAIN, ["controller.compensation=feedforward", f"controller.model={ctl}"],
+                         timeout=170)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)
@@ -61,18 +46,12 @@ class Compensation(unittest.TestCase):
         # Independently from the record, and where the error lives.
         self.assertEqual(subprocess.run(["/usr/bin/python3", os.path.join(SRC, "tests/integration/check_run.py"),
                                          out]).returncode, 0)
-        d = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
-        t, e = d["x_target_0"], d["x_meas_0"] - d["x_target_0"]
-        fs = 1024.0
-        ef = np.fft.rfft(e)
-        ef[np.fft.rfftfreq(len(e), 1 / fs) >= 20.0] = 0
-        low = np.fft.irfft(ef, len(e))
-        low_pct = 100 * np.sqrt(np.sum(low ** 2) / np.sum(t ** 2))
+        low_pct = low_band_error_pct(out)
         print(f"feedforward: error below 20 Hz {low_pct:.3f} %", file=sys.stderr)
         self.assertLess(low_pct, 0.3)
 
     def test_bad_settings_are_named(self):
-        base = [os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", os.path.join(self.tmp, "bad"),
+        base = [MARTHS, "run", EXAMPLE, "--out", os.path.join(self.tmp, "bad"),
                 "--mode", "lockstep", "--no-progress", "--set", f"test.domain_id={DOMAIN}"]
         r = subprocess.run(base + ["--set", "controller.compensation=feedforward"],
                            capture_output=True, text=True, timeout=60)

@@ -17,18 +17,15 @@ string pots' noise alone is about 0.6 % of the target's RMS (README).
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
 import unittest
 
-import numpy as np
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import compensation_testlib as lib  # noqa: E402
+from compensation_testlib import SRC, PAPER_EXAMPLE as EXAMPLE  # noqa: E402
 
-BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
-SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
-EXAMPLE = os.path.join(SRC, "deploy/examples/paper-sdof.yaml")
-MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
 WEIGHTS = os.path.join(SRC, "data/models/paper-sdof-lqg.yaml")
 RMS_NOMINAL = 0.75        # measured 0.680 % (feedforward alone 0.681 %); README, ff+fb section
 PERTURBED_DURATION = "10 s"
@@ -36,43 +33,18 @@ SEEDS = [1, 2, 3, 4, 5]
 
 
 def design(tmp, weights=True):
-    ctl = os.path.join(tmp, "controller.json")
-    cmd = [os.path.join(BIN, "marths"), "design", MODEL, "--out", ctl]
-    if weights:
-        cmd += ["--weights", WEIGHTS]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    if r.returncode != 0:
-        raise AssertionError(r.stdout + r.stderr)
-    print(r.stdout, file=sys.stderr)
-    return ctl
+    return lib.design(tmp, *(["--weights", WEIGHTS] if weights else []))
 
 
 def run(tmp, name, domain, sets):
     out = os.path.join(tmp, name)
     t0 = time.monotonic()
-    r = subprocess.run([os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", out, "--mode", "lockstep",
-                        "--no-progress", "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
-                       capture_output=True, text=True, timeout=280)  # the whole record: 112 s loaded, 180 s very loaded
+    r = lib.run_lockstep(EXAMPLE, out, domain, sets, timeout=280)  # the whole record: 112 s loaded, 180 s very loaded
     return r, out, time.monotonic() - t0
 
 
-def low_band_error_pct(out, f_max=20.0):
-    d = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
-    t, e = d["x_target_0"], d["x_meas_0"] - d["x_target_0"]
-    ef = np.fft.rfft(e)
-    ef[np.fft.rfftfreq(len(e), 1 / 1024.0) >= f_max] = 0
-    low = np.fft.irfft(ef, len(e))
-    return 100 * np.sqrt(np.sum(low ** 2) / np.sum(t ** 2))
-
-
-class FeedforwardFeedback(unittest.TestCase):
-    def setUp(self):
-        self.tmp = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"marths_ffb_{os.getpid()}")
-        shutil.rmtree(self.tmp, ignore_errors=True)
-        os.makedirs(self.tmp)
-
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
+class FeedforwardFeedback(lib.TmpDirTest):
+    tmp_name = "marths_ffb"
 
     def test_ff_fb_paper_example(self):
         ctl = design(self.tmp)
@@ -88,7 +60,7 @@ class FeedforwardFeedback(unittest.TestCase):
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)
         self.assertEqual(s["steps_completed"], s["steps_planned"])
-        low = low_band_error_pct(out)
+        low = lib.low_band_error_pct(out)
         print(f"ff+fb: RMS {s['rms_error_pct']:.3f} %, peak {s['peak_error_pct']:.2f} %, J1 {s['j1_delay_ms']:.3f} ms, "
               f"error below 20 Hz {low:.3f} % ({secs:.0f} s wall, lockstep)", file=sys.stderr)
         self.assertLess(s["rms_error_pct"], RMS_NOMINAL)

@@ -23,18 +23,16 @@ run by a liveliness timeout (lockstep: the figures do not depend on it).
 import importlib.util
 import json
 import os
-import shutil
-import subprocess
 import sys
 import unittest
 
 import numpy as np
 
-BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
-SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compensation_testlib import BIN, SRC, TmpDirTest, design, run_lockstep  # noqa: E402
+
 DOMAIN = 120
 EXAMPLE = os.path.join(SRC, "deploy/examples/multiaxial-3d.yaml")
-MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
 DOF = ["x", "y", "z", "rx", "ry", "rz"]
 
 spec = importlib.util.spec_from_file_location("compare_compensation", os.path.join(SRC, "scripts/compare_compensation.py"))
@@ -42,26 +40,14 @@ compare = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(compare)
 
 
-class Multiaxial(unittest.TestCase):
-    def setUp(self):
-        self.tmp = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"marths_multiaxial_{os.getpid()}")
-        shutil.rmtree(self.tmp, ignore_errors=True)
-        os.makedirs(self.tmp)
-
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
+class Multiaxial(TmpDirTest):
+    tmp_name = "marths_multiaxial"
 
     def test_feedforward_every_dof_under_1_5_pct(self):
-        ctl = os.path.join(self.tmp, "controller.json")
-        r = subprocess.run([os.path.join(BIN, "marths"), "design", MODEL, "--out", ctl],
-                           capture_output=True, text=True, timeout=60)
-        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        ctl = design(self.tmp)
         out = os.path.join(self.tmp, "ff")
-        r = subprocess.run(
-            [os.path.join(BIN, "marths"), "run", EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress",
-             "--set", f"test.domain_id={DOMAIN}", "--set", "controller.compensation=feedforward",
-             "--set", f"controller.model={ctl}", "--set", "qos.lease=5s"],
-            capture_output=True, text=True, timeout=170)
+        r = run_lockstep(EXAMPLE, out, DOMAIN, ["controller.compensation=feedforward", f"controller.model={ctl}",
+                                                "qos.lease=5s"], timeout=170)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)

@@ -1,0 +1,58 @@
+"""Shared by the compensation tests (test_compensation.py, test_ffb.py,
+test_multiaxial.py): a fresh folder per test, `marths design` of the
+identified box, and a lockstep `marths run` with settings."""
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+BIN = os.environ.get("MARTHS_BIN_DIR", "build/bin")
+SRC = os.environ.get("MARTHS_SOURCE_DIR", ".")
+MARTHS = os.path.join(BIN, "marths")
+PAPER_EXAMPLE = os.path.join(SRC, "deploy/examples/paper-sdof.yaml")
+MODEL = os.path.join(SRC, "data/models/paper-sdof-model.json")
+
+
+class TmpDirTest(unittest.TestCase):
+    """self.tmp: a fresh folder for each test (TMPDIR, this process), removed afterwards."""
+    tmp_name = "marths_test"
+
+    def setUp(self):
+        self.tmp = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"{self.tmp_name}_{os.getpid()}")
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        os.makedirs(self.tmp)
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def design(tmp, *extra, model=MODEL, timeout=120):
+    """`marths design MODEL --out TMP/controller.json [extra]`; its report goes
+    to stderr (the test's log). Returns the controller file."""
+    ctl = os.path.join(tmp, "controller.json")
+    r = subprocess.run([MARTHS, "design", model, "--out", ctl, *extra], capture_output=True, text=True,
+                       timeout=timeout)
+    if r.returncode != 0:
+        raise AssertionError(r.stdout + r.stderr)
+    print(r.stdout, file=sys.stderr)
+    return ctl
+
+
+def run_lockstep(example, out, domain, sets, timeout):
+    """`marths run EXAMPLE --mode lockstep` with `--set` for each of `sets`."""
+    return subprocess.run([MARTHS, "run", example, "--out", out, "--mode", "lockstep", "--no-progress",
+                           "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def low_band_error_pct(out, f_max=20.0, fs=1024.0):
+    """The x tracking error of a run below `f_max`, in % of the target (Eq. 5's
+    normalisation), from its timeseries.csv: where the noise does not reach."""
+    import numpy as np
+    d = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
+    t, e = d["x_target_0"], d["x_meas_0"] - d["x_target_0"]
+    ef = np.fft.rfft(e)
+    ef[np.fft.rfftfreq(len(e), 1 / fs) >= f_max] = 0
+    low = np.fft.irfft(ef, len(e))
+    return 100 * np.sqrt(np.sum(low ** 2) / np.sum(t ** 2))
