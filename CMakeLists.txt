@@ -25,6 +25,13 @@ if(NOT CLI11_FOUND)
 endif()
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Ceres REQUIRED)
+# Through pkg-config: FFTW3 (the excitation and sysid's spectra) and HDF5
+# (the recorder's MAT v7.3 files; Debian's CMake package is the MPI one).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET GLOBAL fftw3)
+pkg_check_modules(HDF5_SERIAL REQUIRED IMPORTED_TARGET GLOBAL hdf5-serial)
 
 # One strict warning set, applied per target.
 function(marths_warnings target)

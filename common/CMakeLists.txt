@@ -5,18 +5,32 @@ target_include_directories(marths_lbcb PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_lbcb PUBLIC Eigen3::Eigen)
 marths_warnings(marths_lbcb)
 
-add_library(marths_common
+# The math library: units, the test definition, ground motions, metrics, the
+# loop's timing statistics and the file formats. It links no DDS, so pure
+# tests and offline procedures do not either.
+add_library(marths_core
   config.cpp
   config_structure.cpp
-  dds.cpp
   ground_motion.cpp
   metrics.cpp
-  node.cpp
-  qos.cpp
   rt_loop.cpp
-  security.cpp
 )
-add_library(marths::common ALIAS marths_common)
-target_include_directories(marths_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_common PUBLIC marths_lbcb marths_idl CycloneDDS::ddsc yaml-cpp fmt::fmt CLI11::CLI11 Threads::Threads)
-marths_warnings(marths_common)
+add_library(marths::core ALIAS marths_core)
+target_include_directories(marths_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt Threads::Threads)
+marths_warnings(marths_core)
+
+# Excitation signals (multisine, chirp, noise) with FFTW: the excite service
+# plays them, `marths sysid` estimates against them.
+add_library(marths_excitation excitation.cpp)
+target_include_directories(marths_excitation PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_excitation PUBLIC marths_core PkgConfig::FFTW3)
+marths_warnings(marths_excitation)
+
+# The DDS library: RAII handles, QoS, the service node and its lifecycle,
+# DDS Security.
+add_library(marths_dds dds/dds.cpp dds/node.cpp dds/qos.cpp dds/security.cpp)
+add_library(marths::dds ALIAS marths_dds)
+target_include_directories(marths_dds PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_dds PUBLIC marths_core marths_idl CycloneDDS::ddsc CLI11::CLI11)
+marths_warnings(marths_dds)

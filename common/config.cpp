@@ -410,7 +410,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     f.finish();
   }
   {
-    // marths sysid (services/sysid): excitation and estimate.
+    // marths sysid (services/marths/sysid): excitation and estimate.
     Fields f = top.sub("sysid");
     t.sysid.duration_s = f.number("duration", 60.0, "time", 0.0, 1e5, true);
     t.sysid.band_low_hz = f.number("band_low", 0.1, "frequency", 0.0, 1e5);

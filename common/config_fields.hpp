@@ -1,5 +1,5 @@
 // The strict YAML field reader of the test definitions, shared by config.cpp
-// and config_structure.cpp (internal to marths_common; not an API).
+// and config_structure.cpp (internal to marths_core; not an API).
 #pragma once
 
 #include <algorithm>
@@ -39,6 +39,9 @@ class Fields {
 
   [[noreturn]] void fail(const std::string& field, const std::string& what,
                          const YAML::Node& at = YAML::Node()) const {
+    // A value given with --set has no line in the file: a line number
+    // would point at something the user did not write.
+    if (override_keys().count(field)) throw ConfigError(fmt::format("{}: {} (given with --set): {}", file_, field, what));
     std::string where = file_;
     if (at && at.Mark().line >= 0) where += fmt::format(":{}", at.Mark().line + 1);
     throw ConfigError(fmt::format("{}: {}: {}", where, field, what));

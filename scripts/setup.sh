@@ -10,7 +10,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools          # DDS C API, idlc, ddsperf
   libsundials-dev                          # ARKODE / CVODE 6.4
   libsuitesparse-dev                       # KLU and CHOLMOD sparse solvers
-  libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev
+  libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev nlohmann-json3-dev
   libhdf5-dev                              # the recorder's MAT v7.3 files
   libceres-dev                             # calibration, sysid fit (least squares)
   libfftw3-dev                             # sysid: spectra (H1, Welch)

@@ -11,8 +11,17 @@ function(marths_test name label)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 30)
 endfunction()
 
+# A Python test case, run by Debian's /usr/bin/python3 (its python3-numpy,
+# -scipy, -h5py): marths_py_test(SCRIPT CASE LABEL TIMEOUT [ENV VAR=VALUE...]).
+# The CTest name is py.CASE; the script lives beside this file.
+function(marths_py_test script case label timeout)
+  add_test(NAME py.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${case})
+  set_tests_properties(py.${case} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};${ARGN}")
+endfunction()
+
 marths_test(test_ground_motion unit unit/test_ground_motion.cpp)
-target_link_libraries(test_ground_motion PRIVATE marths_common)
+target_link_libraries(test_ground_motion PRIVATE marths_dds)
 
 marths_test(test_numsub_model unit unit/test_numsub_model.cpp)
 target_link_libraries(test_numsub_model PRIVATE marths_numsub_model)
@@ -21,20 +30,20 @@ marths_test(test_plant_model unit unit/test_plant_model.cpp)
 target_link_libraries(test_plant_model PRIVATE marths_plant_model)
 
 marths_test(test_config unit unit/test_config.cpp)
-target_link_libraries(test_config PRIVATE marths_common)
+target_link_libraries(test_config PRIVATE marths_dds)
 
 marths_test(test_metrics unit unit/test_metrics.cpp)
-target_link_libraries(test_metrics PRIVATE marths_common)
+target_link_libraries(test_metrics PRIVATE marths_dds)
 
 marths_test(test_controller_model unit unit/test_controller_model.cpp)
 target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 
 marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
-target_link_libraries(test_rt_loop PRIVATE marths_common)
+target_link_libraries(test_rt_loop PRIVATE marths_dds)
 
 # Real Cyclone DDS participants on loopback, one domain per test.
 marths_test(test_dds_qos dds integration/test_dds_qos.cpp)
-target_link_libraries(test_dds_qos PRIVATE marths_common)
+target_link_libraries(test_dds_qos PRIVATE marths_dds)
 
 marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
 add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant)
@@ -43,8 +52,8 @@ add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-p
 marths_test(test_recorder unit integration/test_recorder.cpp)
 target_link_libraries(test_recorder PRIVATE marths_recorder_file)
 
-marths_test(test_monitor unit integration/test_monitor.cpp ${PROJECT_SOURCE_DIR}/services/launcher/monitor.cpp)
-target_link_libraries(test_monitor PRIVATE marths_common)
+marths_test(test_monitor unit integration/test_monitor.cpp ${PROJECT_SOURCE_DIR}/services/marths/monitor.cpp)
+target_link_libraries(test_monitor PRIVATE marths_dds)
 
 # The recorder, monitor and report end to end, read back by h5py (an
 # independent reader), one DDS domain per test (61..67).
@@ -60,9 +69,7 @@ foreach(entry ${MARTHS_PY_TESTS})
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 script)
   list(GET parts 1 name)
-  add_test(NAME py.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/${script} ${name})
-  set_tests_properties(py.${name} PROPERTIES LABELS dds TIMEOUT 180
-    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  marths_py_test(integration/${script} ${name} dds 180)
 endforeach()
 add_custom_target(marths_py_test_deps ALL DEPENDS marths marths-numsub marths-controller marths-plant marths-recorder)
 
@@ -82,9 +89,9 @@ endif()
 
 # The numerical substructure at scale: models, elements, integrators.
 marths_test(test_numsub_structure unit unit/test_numsub_structure.cpp)
-target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model marths_common)
+target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model marths_dds)
 marths_test(test_numsub_integrators unit unit/test_numsub_integrators.cpp)
-target_link_libraries(test_numsub_integrators PRIVATE marths_numsub_model marths_common)
+target_link_libraries(test_numsub_integrators PRIVATE marths_numsub_model marths_dds)
 if(benchmark_FOUND)
   add_executable(bench_numsub bench/bench_numsub.cpp)
   target_link_libraries(bench_numsub PRIVATE marths_numsub_model benchmark::benchmark)
@@ -95,13 +102,13 @@ marths_test(test_calibration unit unit/test_calibration.cpp)
 target_link_libraries(test_calibration PRIVATE marths_calibrate)
 
 # Hosts files (marths run --hosts, marths deploy), parsing and DDS profiles.
-marths_test(test_hosts_file unit unit/test_hosts_file.cpp ${PROJECT_SOURCE_DIR}/services/launcher/hosts.cpp)
+marths_test(test_hosts_file unit unit/test_hosts_file.cpp ${PROJECT_SOURCE_DIR}/services/marths/hosts.cpp)
 target_include_directories(test_hosts_file PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(test_hosts_file PRIVATE marths_common)
+target_link_libraries(test_hosts_file PRIVATE marths_dds)
 
 # The cross-site deadline against qos.link_latency (real DDS, domain 84).
 marths_test(test_cross_site_deadline dds system/test_cross_site_deadline.cpp)
-target_link_libraries(test_cross_site_deadline PRIVATE marths_common)
+target_link_libraries(test_cross_site_deadline PRIVATE marths_dds)
 
 # Multi-host system tests (issue 7): three hosts as network namespaces, one
 # test with a plain link and one with a delayed, lossy site link. They need
@@ -130,7 +137,7 @@ endforeach()
 # DDS Security end to end (domains 93..99): certified services, and an
 # intruder program without certificates or without permission.
 add_executable(marths-intruder integration/intruder.cpp)
-target_link_libraries(marths-intruder PRIVATE marths_common)
+target_link_libraries(marths-intruder PRIVATE marths_dds)
 marths_warnings(marths-intruder)
 marths_test(test_security dds integration/test_security.cpp)
 target_compile_definitions(test_security PRIVATE MARTHS_INTRUDER="$<TARGET_FILE:marths-intruder>")
@@ -139,9 +146,7 @@ add_dependencies(test_security marths marths-numsub marths-controller marths-pla
 # linearised response (math only), and marths sysid end to end (domain 75).
 marths_test(test_sysid unit unit/test_sysid.cpp)
 target_link_libraries(test_sysid PRIVATE marths_sysid marths_plant_config)
-add_test(NAME py.Sysid.test_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_sysid.py Sysid.test_end_to_end)
-set_tests_properties(py.Sysid.test_end_to_end PROPERTIES LABELS dds TIMEOUT 240
-  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+marths_py_test(integration/test_sysid.py Sysid.test_end_to_end dds 240)
 add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths-controller marths-plant marths-recorder)
 # The test's state machine (TestControl -> TestState) and the hold's time rate.
 marths_test(test_test_state_machine unit unit/test_test_state_machine.cpp)
@@ -153,7 +158,7 @@ target_include_directories(test_late_target_pacer PRIVATE ${PROJECT_SOURCE_DIR})
 # Faults, bad input and the test's state machine end to end (issue 8), one
 # DDS domain per test (85..92), records read back by h5py.
 add_executable(inject_sample integration/inject_sample.cpp)
-target_link_libraries(inject_sample PRIVATE marths_common)
+target_link_libraries(inject_sample PRIVATE marths_dds)
 marths_warnings(inject_sample)
 set(MARTHS_FAULT_TESTS
   "Faults.test_hold_then_resume_keeps_the_result"
@@ -164,22 +169,16 @@ set(MARTHS_FAULT_TESTS
   "Faults.test_numsub_killed_while_held"
   "Faults.test_bad_samples_are_refused")
 foreach(name ${MARTHS_FAULT_TESTS})
-  add_test(NAME py.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_faults.py ${name})
-  set_tests_properties(py.${name} PROPERTIES LABELS dds TIMEOUT 180
-    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR};MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
+  marths_py_test(integration/test_faults.py ${name} dds 180 "MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
 endforeach()
 add_dependencies(marths_py_test_deps inject_sample)
 # Late Targets in realtime: numsub paused, the controller slows down (issue 7, domains 140-141).
-add_test(NAME py.LateTargets.test_numsub_paused_slows_down_and_completes
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_late_targets.py
-          LateTargets.test_numsub_paused_slows_down_and_completes)
-set_tests_properties(py.LateTargets.test_numsub_paused_slows_down_and_completes PROPERTIES LABELS dds TIMEOUT 180
-  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+marths_py_test(integration/test_late_targets.py LateTargets.test_numsub_paused_slows_down_and_completes dds 180)
 # The general numerical substructure over real DDS (domains 70-74).
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
 add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)
 marths_test(test_config_structure unit unit/test_config_structure.cpp)
-target_link_libraries(test_config_structure PRIVATE marths_common)
+target_link_libraries(test_config_structure PRIVATE marths_dds)
 marths_test(test_numsub_alloc unit unit/test_numsub_alloc.cpp)
 target_link_libraries(test_numsub_alloc PRIVATE marths_numsub_model)
 # Compensator design (feedforward inverse of the identified model) and the
@@ -188,9 +187,7 @@ marths_test(test_design unit unit/test_design.cpp)
 target_link_libraries(test_design PRIVATE marths_design)
 # Feedforward compensation of the paper example end to end (domain 100).
 foreach(name test_feedforward_paper_example test_bad_settings_are_named)
-  add_test(NAME py.Compensation.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_compensation.py ${name})
-  set_tests_properties(py.Compensation.${name} PROPERTIES LABELS dds TIMEOUT 200
-    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  marths_py_test(integration/test_compensation.py Compensation.${name} dds 200)
 endforeach()
 marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
@@ -203,9 +200,7 @@ target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
 # ff+fb (LQG/LTR) compensation of the paper example end to end, nominal and
 # five perturbed plants (domains 110-113), each the whole record.
 foreach(name test_ff_fb_paper_example test_perturbed_plants test_bad_settings_are_named)
-  add_test(NAME py.FeedforwardFeedback.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_ffb.py ${name})
-  set_tests_properties(py.FeedforwardFeedback.${name} PROPERTIES LABELS dds TIMEOUT 300
-    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  marths_py_test(integration/test_ffb.py FeedforwardFeedback.${name} dds 300)
 endforeach()
 # Five whole-record runs, two at a time: 3.5 min here with the machine shared.
 set_tests_properties(py.FeedforwardFeedback.test_perturbed_plants PROPERTIES TIMEOUT 900)
@@ -214,13 +209,7 @@ marths_test(test_baseline_compensator unit unit/test_baseline_compensator.cpp)
 target_link_libraries(test_baseline_compensator PRIVATE marths_design)
 # The multi-axial case (3D frame, x-y ground motion, six DOF on the box) with
 # feedforward end to end (domain 120).
-add_test(NAME py.Multiaxial.test_feedforward_every_dof_under_1_5_pct
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_multiaxial.py test_feedforward_every_dof_under_1_5_pct)
-set_tests_properties(py.Multiaxial.test_feedforward_every_dof_under_1_5_pct PROPERTIES LABELS dds TIMEOUT 200
-  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_dof_under_1_5_pct dds 200)
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
-add_test(NAME py.MultiaxialFeedback.test_ff_fb_stable_every_dof
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_multiaxial_ffb.py test_ff_fb_stable_every_dof)
-set_tests_properties(py.MultiaxialFeedback.test_ff_fb_stable_every_dof PROPERTIES LABELS dds TIMEOUT 200
-  ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)

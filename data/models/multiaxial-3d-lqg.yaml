@@ -16,7 +16,7 @@
 # equations has a disk margin of 0.534 against 1.454 with the roll-off
 # (marths design --check). At 3 Hz |K F| at 59 Hz is about 0.002, and the
 # crossover stays at 0.7 Hz (README, ff+fb section).
-# Per Cartesian DOF (x y z rx ry rz), SI (m, rad); services/design/lqg.hpp.
+# Per Cartesian DOF (x y z rx ry rz), SI (m, rad); services/marths/design/lqg.hpp.
 lqg:
   error: [1, 1, 1, 1, 1, 1]            # Qe on the tracking error e
   integral: [25, 25, 25, 25, 25, 25]   # Qz on the integral of e (zero error at DC)

@@ -1,6 +1,6 @@
 # A faster LQG/LTR feedback for the paper rig's model (paper-sdof-model.json):
 # the checked-in weights (paper-sdof-lqg.yaml) with error 10 and integral 1000,
-# and a 5 Hz roll-off in the design (services/design/lqg.hpp). Crossover
+# and a 5 Hz roll-off in the design (services/marths/design/lqg.hpp). Crossover
 # 4.3-5.1 Hz, disk margin +-7.8 dB on the model and on the emulator's
 # linearised equations (marths design ... --check deploy/examples/paper-sdof.yaml).
 # Without the roll-off the same weights are unstable on the box (its 58.7 Hz

@@ -1,7 +1,7 @@
 # LQG/LTR weights of the feedback for the paper rig's model
 # (paper-sdof-model.json): `marths design data/models/paper-sdof-model.json
 # --weights data/models/paper-sdof-lqg.yaml --out controller.json`.
-# Per Cartesian DOF (x y z rx ry rz), SI (m, rad); services/design/lqg.hpp.
+# Per Cartesian DOF (x y z rx ry rz), SI (m, rad); services/marths/design/lqg.hpp.
 lqg:
   error: [1, 1, 1, 1, 1, 1]            # Qe on the tracking error e
   integral: [25, 25, 25, 25, 25, 25]   # Qz on the integral of e (zero error at DC)

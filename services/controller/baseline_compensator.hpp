@@ -29,7 +29,7 @@
 #include <array>
 #include <filesystem>
 
-#include "services/design/feedforward.hpp"
+#include "services/marths/design/feedforward.hpp"
 
 namespace marths::controller {
 

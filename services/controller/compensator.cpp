@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 
 #include "services/controller/baseline_compensator.hpp"
-#include "services/design/feedforward.hpp"
+#include "services/marths/design/feedforward.hpp"
 
 namespace marths::controller {
 

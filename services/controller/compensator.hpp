@@ -1,7 +1,7 @@
 // The compensator block of the controller's loop: what x_cmd becomes once
 // the interpolator has formed it from the targets. `none` leaves it;
 // `feedforward` replaces it by G0 x + G1 v + G2 a + G3 j (marths design's
-// inverse of the identified model, services/design/feedforward.hpp) with x,
+// inverse of the identified model, services/marths/design/feedforward.hpp) with x,
 // v, a of the target at this tick and j the target's jerk over the step.
 // Real-time part (apply) noexcept and without allocation; the limits stay
 // where they are, after it (pose and stroke checks: a compensated command

@@ -38,8 +38,8 @@
 #include "common/kinematics.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
-#include "common/node.hpp"
-#include "services/calibrate/calibration.hpp"
+#include "common/dds/node.hpp"
+#include "services/marths/calibrate/calibration.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/feedback.hpp"
 #include "services/controller/controller_model.hpp"
@@ -484,6 +484,9 @@ class Controller {
         default: break;
       }
       if (tr.action == Action::slow_to_rest) hold_duration_resume_ = std::max(0.25, hold_duration());
+      // Before the phase (release): a state published with this phase
+      // carries this command's seq or a later one.
+      command_seq_.store(c.seq, std::memory_order_relaxed);
       phase_atomic_.store(machine_.phase, std::memory_order_release);
     }
   }
@@ -687,6 +690,7 @@ class Controller {
     s.test_hash = t_.hash;
     s.send_time_ns = wall_ns();
     copy_bounded(s.reason, reason);
+    s.command_seq = command_seq_.load(std::memory_order_relaxed);
     (void)state_writer_.write(s);
   }
 
@@ -883,6 +887,7 @@ class Controller {
   TimeRate rate_;
   MachineState machine_;  // owned by the loop thread once started
   std::atomic<Phase> phase_atomic_{Phase::idle};
+  std::atomic<std::uint32_t> command_seq_{0};  // the last TestControl accepted
   std::mutex state_mutex_;  // TestState publication (status thread and main)
   Phase published_phase_ = Phase::idle;
   bool stopping_ = false;   // operator's abort: slowing down, then the ramp

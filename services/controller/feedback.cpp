@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "services/design/lqg.hpp"
+#include "services/marths/design/lqg.hpp"
 
 namespace marths::controller {
 namespace {

@@ -1,6 +1,6 @@
 // The feedback block of the controller's loop (controller.compensation
 // ff+fb): marths design's LQG/LTR compensator on the Cartesian tracking
-// error (services/design/lqg.hpp), run at the control rate.
+// error (services/marths/design/lqg.hpp), run at the control rate.
 //
 // Ports: in  e = r - x_meas, with x_meas the scan of this tick (the answer
 //            to the previous command) and r the target that command was for;

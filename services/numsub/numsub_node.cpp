@@ -15,7 +15,7 @@
 
 #include "common/clock.hpp"
 #include "common/ground_motion.hpp"
-#include "common/node.hpp"
+#include "common/dds/node.hpp"
 #include "services/numsub/numsub_model.hpp"
 #include "services/numsub/structure_config.hpp"
 

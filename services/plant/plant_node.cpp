@@ -18,8 +18,8 @@
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
-#include "common/node.hpp"
-#include "common/security.hpp"
+#include "common/dds/node.hpp"
+#include "common/dds/security.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "services/plant/lbcb_config.hpp"
 #include "services/plant/lbcb_plant.hpp"

@@ -23,8 +23,8 @@
 #include <fmt/format.h>
 
 #include "common/clock.hpp"
-#include "common/node.hpp"
-#include "common/topics.hpp"
+#include "common/dds/node.hpp"
+#include "common/dds/topics.hpp"
 #include "services/recorder/recorder_file.hpp"
 #include "services/recorder/topic_table.hpp"
 
@@ -107,7 +107,8 @@ TopicTable<marths_TestState> state_table(Table& t) {
   using S = marths_TestState;
   return TopicTable<S>(t)
       .field("test", &S::test).field("site", &S::site).field("phase", &S::phase).field("step", &S::step)
-      .field("test_hash", &S::test_hash).field("send_time_ns", &S::send_time_ns).field("reason", &S::reason);
+      .field("test_hash", &S::test_hash).field("send_time_ns", &S::send_time_ns).field("reason", &S::reason)
+      .field("command_seq", &S::command_seq);
 }
 
 TopicTable<marths_Event> event_table(Table& t) {

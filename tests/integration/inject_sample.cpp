@@ -20,9 +20,9 @@
 
 #include "common/clock.hpp"
 #include "common/config.hpp"
-#include "common/node.hpp"
-#include "common/qos.hpp"
-#include "common/topics.hpp"
+#include "common/dds/node.hpp"
+#include "common/dds/qos.hpp"
+#include "common/dds/topics.hpp"
 
 namespace marths {
 namespace {

@@ -1,4 +1,4 @@
-"""Shared by test_recorder.py and test_monitor.py: running `marths` and
+"""Shared by the Python tests: running `marths`, waiting for a step of it and
 reading its record with an independent reader (h5py), as a lab script would."""
 import json
 import os
@@ -57,6 +57,32 @@ def wait_for_child(run, exe, timeout=20.0):
             return kids[exe]
         time.sleep(0.05)
     raise AssertionError(f"{exe} not started by marths run within {timeout} s")
+
+
+def wait_for_step(out, run, step, timeout=90.0):
+    """Until numsub has answered `step` (its progress in ServiceStatus, read
+    with `marths monitor --json`): the fault then comes mid-test, however
+    loaded the machine is."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not os.path.exists(os.path.join(out, "test.yaml")):
+        time.sleep(0.05)
+    mon = subprocess.Popen([MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
+                            "--duration", str(int(timeout)), "--rate", "20"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                           text=True)
+    try:
+        for line in mon.stdout:
+            try:
+                progress = json.loads(line)["services"].get("numsub", {}).get("progress", 0)
+            except (ValueError, KeyError):
+                continue
+            if progress >= step:
+                return
+            if run.poll() is not None or time.monotonic() > end:
+                break
+    finally:
+        mon.terminate()
+        mon.wait()
+    raise AssertionError(f"numsub did not reach step {step}: the run ended or stalled")
 
 
 def summary(out):

@@ -68,6 +68,4 @@ class Compensation(TmpDirTest):
 
 
 if __name__ == "__main__":
-    suite = unittest.TestSuite([Compensation(n) for n in sys.argv[1:]] or
-                               unittest.defaultTestLoader.loadTestsFromTestCase(Compensation))
-    sys.exit(0 if unittest.TextTestRunner(verbosity=2).run(suite).wasSuccessful() else 1)
+    unittest.main(verbosity=2)

@@ -6,9 +6,9 @@
 #include <thread>
 
 #include "common/clock.hpp"
-#include "common/dds.hpp"
-#include "common/qos.hpp"
-#include "common/topics.hpp"
+#include "common/dds/dds.hpp"
+#include "common/dds/qos.hpp"
+#include "common/dds/topics.hpp"
 
 namespace marths {
 namespace {

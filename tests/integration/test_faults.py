@@ -29,33 +29,6 @@ def ctl(out, command):
                           capture_output=True, text=True, timeout=60)
 
 
-def wait_for_step(out, run, step, timeout=90.0):
-    """Until numsub has answered `step` (its progress in ServiceStatus, read
-    with `marths monitor --json`): the fault then comes mid-test, however
-    loaded the machine is."""
-    import json
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not os.path.exists(os.path.join(out, "test.yaml")):
-        time.sleep(0.05)
-    mon = subprocess.Popen([lib.MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
-                            "--duration", str(int(timeout))], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                           text=True)
-    try:
-        for line in mon.stdout:
-            try:
-                progress = json.loads(line)["services"].get("numsub", {}).get("progress", 0)
-            except (ValueError, KeyError):
-                continue
-            if progress >= step:
-                return
-            if run.poll() is not None or time.monotonic() > end:
-                break
-    finally:
-        mon.terminate()
-        mon.wait()
-    raise AssertionError(f"numsub did not reach step {step}: the run ended or stalled")
-
-
 def commands(rec):
     c = rec["ActuatorCommand"]["stroke_cmd"]
     return c if c.shape[-1] == 6 else c.T
@@ -112,7 +85,7 @@ def kill_mid_test(tc, name, domain, service, *sets, hold=False, **kw):
     out = lib.fresh_dir(name)
     run = lib.start_run(out, domain, *sets, **kw)
     pid = lib.wait_for_child(run, f"marths-{service}")
-    wait_for_step(out, run, 1000)
+    lib.wait_for_step(out, run, 1000)
     if hold:
         h = ctl(out, "hold")
         tc.assertEqual(h.returncode, 0, h.stdout + h.stderr)
@@ -131,7 +104,7 @@ class Faults(unittest.TestCase):
 
         out = lib.fresh_dir("faults_hold")
         run = lib.start_run(out, 86)
-        wait_for_step(out, run, 1000)
+        lib.wait_for_step(out, run, 1000)
         # An operator with another definition (one value differs) cannot hold
         # the test: the controller refuses naming both hashes, and ctl says so.
         foreign = subprocess.run([lib.MARTHS, "ctl", "hold", "--test", os.path.join(out, "test.yaml"),
@@ -191,7 +164,7 @@ class Faults(unittest.TestCase):
     def test_abort_ramps_down_bounded(self):
         out = lib.fresh_dir("faults_abort")
         run = lib.start_run(out, 87, duration=8)
-        wait_for_step(out, run, 1500)
+        lib.wait_for_step(out, run, 1500)
         a = ctl(out, "abort")
         self.assertEqual(a.returncode, 0, a.stdout + a.stderr)
         output, _ = run.communicate(timeout=150)
@@ -315,7 +288,7 @@ class Faults(unittest.TestCase):
             with self.subTest(topic=topic, bad=bad):
                 out = lib.fresh_dir(f"faults_bad_{topic}_{bad}")
                 run = lib.start_run(out, 92, duration=3)
-                wait_for_step(out, run, 500)
+                lib.wait_for_step(out, run, 500)
                 inj = subprocess.run([INJECT, "--test", os.path.join(out, "test.yaml"), "--topic", topic,
                                       "--bad", bad], capture_output=True, text=True, timeout=60)
                 self.assertEqual(inj.returncode, 0, inj.stdout + inj.stderr)

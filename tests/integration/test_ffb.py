@@ -121,6 +121,4 @@ class FeedforwardFeedback(lib.TmpDirTest):
 
 
 if __name__ == "__main__":
-    suite = unittest.TestSuite([FeedforwardFeedback(n) for n in sys.argv[1:]] or
-                               unittest.defaultTestLoader.loadTestsFromTestCase(FeedforwardFeedback))
-    sys.exit(0 if unittest.TextTestRunner(verbosity=2).run(suite).wasSuccessful() else 1)
+    unittest.main(verbosity=2)

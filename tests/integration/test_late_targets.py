@@ -31,7 +31,6 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import recorder_testlib as lib  # noqa: E402
-from test_faults import wait_for_step  # noqa: E402
 
 SIM_HZ, CONTROL_HZ = 64, 2048
 N = CONTROL_HZ // SIM_HZ
@@ -70,7 +69,7 @@ class LateTargets(unittest.TestCase):
         out = lib.fresh_dir("late_paused")
         run = lib.start_run(out, 140, *SETS, mode="realtime", duration=8)
         numsub = lib.wait_for_child(run, "marths-numsub")
-        wait_for_step(out, run, 200)  # about 3 s into the record
+        lib.wait_for_step(out, run, 200)  # about 3 s into the record
         os.kill(numsub, signal.SIGSTOP)
         try:
             time.sleep(PAUSE_S)

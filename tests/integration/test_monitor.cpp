@@ -5,7 +5,7 @@
 
 #include <cstring>
 
-#include "services/launcher/monitor.hpp"
+#include "services/marths/monitor.hpp"
 
 namespace {
 

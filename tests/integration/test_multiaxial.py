@@ -70,6 +70,4 @@ class Multiaxial(TmpDirTest):
 
 
 if __name__ == "__main__":
-    suite = unittest.TestSuite([Multiaxial(n) for n in sys.argv[1:]] or
-                               unittest.defaultTestLoader.loadTestsFromTestCase(Multiaxial))
-    sys.exit(0 if unittest.TextTestRunner(verbosity=2).run(suite).wasSuccessful() else 1)
+    unittest.main(verbosity=2)

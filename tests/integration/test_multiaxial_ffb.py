@@ -103,6 +103,4 @@ class MultiaxialFeedback(TmpDirTest):
 
 
 if __name__ == "__main__":
-    suite = unittest.TestSuite([MultiaxialFeedback(n) for n in sys.argv[1:]] or
-                               unittest.defaultTestLoader.loadTestsFromTestCase(MultiaxialFeedback))
-    sys.exit(0 if unittest.TextTestRunner(verbosity=2).run(suite).wasSuccessful() else 1)
+    unittest.main(verbosity=2)

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -50,7 +49,9 @@ class Recorder(unittest.TestCase):
         out = lib.fresh_dir("rec_plant_killed")
         run = lib.start_run(out, 62)
         plant = lib.wait_for_child(run, "marths-plant")
-        time.sleep(2.5)  # lockstep: about half of the 5 s test
+        # Mid-test, however fast lockstep runs: numsub has answered step
+        # 1000 of the 5121.
+        lib.wait_for_step(out, run, 1000)
         os.kill(plant, signal.SIGKILL)
         output, _ = run.communicate(timeout=120)
         self.assertNotEqual(run.returncode, 0, output)
@@ -69,7 +70,9 @@ class Recorder(unittest.TestCase):
         out = lib.fresh_dir("rec_recorder_killed")
         run = lib.start_run(out, 63)
         recorder = lib.wait_for_child(run, "marths-recorder")
-        time.sleep(3.0)
+        # After a flush (every 0.5 s) and before the end: numsub has
+        # answered step 2500 of the 5121.
+        lib.wait_for_step(out, run, 2500)
         os.kill(recorder, signal.SIGKILL)
         run.communicate(timeout=120)
         # SIGKILL: no close, so only what the last 0.5 s flush put on disk.

@@ -4,7 +4,7 @@
 // meet in one test. Real Cyclone DDS participants on loopback, domain 84.
 #include <gtest/gtest.h>
 
-#include "common/node.hpp"
+#include "common/dds/node.hpp"
 
 namespace marths {
 namespace {

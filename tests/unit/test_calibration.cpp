@@ -1,4 +1,4 @@
-#include "services/calibrate/calibration.hpp"
+#include "services/marths/calibrate/calibration.hpp"
 
 #include <gtest/gtest.h>
 

@@ -136,6 +136,13 @@ TEST(Config, UnknownKeysAreErrors) {
   EXPECT_NE(e.find(":3:"), std::string::npos) << "line number expected: " << e;
 }
 
+TEST(Config, AnErrorInASetValueNamesSetNotALine) {
+  const std::string e = error_of(kExample, {"test.domain_id=300"});
+  EXPECT_NE(e.find("test.domain_id (given with --set)"), std::string::npos) << e;
+  EXPECT_NE(e.find("300"), std::string::npos) << "the offending value: " << e;
+  EXPECT_EQ(e.find(".yaml:1:"), std::string::npos) << "a line of the file: " << e;
+}
+
 TEST(Config, SetPathsAreRelativeToTheWorkingFolder) {
   // In the file, relative to the file's folder (the example's ../../data/...);
   // with --set, relative to where the command runs, as a shell user means it.

@@ -1,4 +1,4 @@
-// The compensator design (services/design/feedforward.hpp) and the
+// The compensator design (services/marths/design/feedforward.hpp) and the
 // controller's Compensator block: math only, no DDS.
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <unistd.h>
 
 #include "services/controller/compensator.hpp"
-#include "services/design/feedforward.hpp"
+#include "services/marths/design/feedforward.hpp"
 
 namespace marths::design {
 namespace {

@@ -1,6 +1,6 @@
 // Hosts files: placement, DDS profiles, and errors that name the file, the
 // field and the value.
-#include "services/launcher/hosts.hpp"
+#include "services/marths/hosts.hpp"
 
 #include <gtest/gtest.h>
 

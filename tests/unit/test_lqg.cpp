@@ -1,4 +1,4 @@
-// The LQG/LTR feedback design (services/design/lqg.hpp) on the identified
+// The LQG/LTR feedback design (services/marths/design/lqg.hpp) on the identified
 // paper rig with the checked-in weights, against scipy
 // (scipy.linalg.solve_discrete_are for both Riccati equations, numpy for the
 // closed-loop eigenvalues and the input sensitivity), and the controller's
@@ -19,10 +19,10 @@
 
 #include "common/config.hpp"
 #include "services/controller/feedback.hpp"
-#include "services/design/feedforward.hpp"
-#include "services/design/lqg.hpp"
-#include "services/design/riccati.hpp"
-#include "services/sysid/emulator_frf.hpp"
+#include "services/marths/design/feedforward.hpp"
+#include "services/marths/design/lqg.hpp"
+#include "services/marths/design/riccati.hpp"
+#include "services/marths/sysid/emulator_frf.hpp"
 
 namespace marths::design {
 namespace {

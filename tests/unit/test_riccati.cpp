@@ -11,8 +11,8 @@
 
 #include <unistd.h>
 
-#include "services/design/feedforward.hpp"
-#include "services/design/riccati.hpp"
+#include "services/marths/design/feedforward.hpp"
+#include "services/marths/design/riccati.hpp"
 
 namespace marths::design {
 namespace {

@@ -14,10 +14,10 @@
 #include "common/lbcb_kinematics.hpp"
 #include "services/plant/lbcb_config.hpp"
 #include "services/plant/lbcb_plant.hpp"
-#include "services/sysid/emulator_frf.hpp"
-#include "services/sysid/excitation.hpp"
-#include "services/sysid/fit.hpp"
-#include "services/sysid/frf.hpp"
+#include "services/marths/sysid/emulator_frf.hpp"
+#include "common/excitation.hpp"
+#include "services/marths/sysid/fit.hpp"
+#include "services/marths/sysid/frf.hpp"
 
 namespace marths::sysid {
 namespace {
