@@ -180,8 +180,13 @@ def main():
     for name, g in (("Target", target), ("Restoring", restoring), ("ActuatorCommand", cmd), ("DaqSample", daq)):
         lat = (g["recv_time_ns"].astype(np.int64) - g["send_time_ns"].astype(np.int64)) / 1e3
         if len(lat):
-            hi = np.percentile(lat, 99.5)
-            ax.hist(np.clip(lat, 0, hi), bins=100, histtype="step", label=f"{name} (p99 {np.percentile(lat, 99):.0f} us)")
+            # Log-spaced bins over the whole range: the tail (the maxima the
+            # summary reports) is in the plot, not clipped into its last bin.
+            lo, hi = max(1.0, float(np.min(lat))), max(2.0, float(np.max(lat)))
+            bins = np.geomspace(lo, hi * 1.001, 120)
+            ax.hist(np.clip(lat, lo, None), bins=bins, histtype="step",
+                    label=f"{name} (p99 {np.percentile(lat, 99):.0f} us, max {np.max(lat):.0f} us)")
+    ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("recorder receive - send time (us)")
     ax.set_ylabel("samples")
@@ -203,6 +208,12 @@ def main():
             ax.bar(np.arange(len(labels)) + j * w, vals, w, label=lab)
         ax.set_xticks(np.arange(len(labels)) + 0.4 - w / 2)
         ax.set_xticklabels(labels)
+        # A service that runs on its inputs (numsub answers each Restoring)
+        # has cycles but no timer period: say so instead of an empty column.
+        for i, s in enumerate(labels):
+            if all(status[k][last[s]] == 0 for k, _ in keys):
+                ax.text(i + 0.4 - w / 2, 0.5, "no timer:\nruns on its inputs", ha="center", va="bottom", fontsize=8,
+                        transform=ax.get_xaxis_transform())
         ax.set_yscale("log")
         ax.set_ylabel("loop period (us)")
         ax.legend(fontsize=8)

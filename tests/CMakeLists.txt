@@ -21,7 +21,7 @@ function(marths_py_test script case label timeout)
 endfunction()
 
 marths_test(test_ground_motion unit unit/test_ground_motion.cpp)
-target_link_libraries(test_ground_motion PRIVATE marths_dds)
+target_link_libraries(test_ground_motion PRIVATE marths_core)
 
 marths_test(test_numsub_model unit unit/test_numsub_model.cpp)
 target_link_libraries(test_numsub_model PRIVATE marths_numsub_model)
@@ -30,16 +30,16 @@ marths_test(test_plant_model unit unit/test_plant_model.cpp)
 target_link_libraries(test_plant_model PRIVATE marths_plant_model)
 
 marths_test(test_config unit unit/test_config.cpp)
-target_link_libraries(test_config PRIVATE marths_dds)
+target_link_libraries(test_config PRIVATE marths_core)
 
 marths_test(test_metrics unit unit/test_metrics.cpp)
-target_link_libraries(test_metrics PRIVATE marths_dds)
+target_link_libraries(test_metrics PRIVATE marths_core)
 
 marths_test(test_controller_model unit unit/test_controller_model.cpp)
 target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 
 marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
-target_link_libraries(test_rt_loop PRIVATE marths_dds)
+target_link_libraries(test_rt_loop PRIVATE marths_core)
 
 # Real Cyclone DDS participants on loopback, one domain per test.
 marths_test(test_dds_qos dds integration/test_dds_qos.cpp)
@@ -178,7 +178,7 @@ marths_py_test(integration/test_late_targets.py LateTargets.test_numsub_paused_s
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
 add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)
 marths_test(test_config_structure unit unit/test_config_structure.cpp)
-target_link_libraries(test_config_structure PRIVATE marths_dds)
+target_link_libraries(test_config_structure PRIVATE marths_core)
 marths_test(test_numsub_alloc unit unit/test_numsub_alloc.cpp)
 target_link_libraries(test_numsub_alloc PRIVATE marths_numsub_model)
 # Compensator design (feedforward inverse of the identified model) and the
@@ -213,3 +213,15 @@ marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
+
+# The layout's rules: what the loop's processes include and link, and that a
+# pure unit test links no DDS.
+set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
+  test_lbcb_kinematics test_controller_model)
+set(pure_files "")
+foreach(t ${MARTHS_PURE_TESTS})
+  list(APPEND pure_files $<TARGET_FILE:${t}>)
+endforeach()
+add_test(NAME layout.check COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py
+  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${pure_files})
+set_tests_properties(layout.check PROPERTIES LABELS unit TIMEOUT 60)

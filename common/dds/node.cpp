@@ -346,8 +346,12 @@ bool Node::wait_for_start(const std::vector<const dds::WriterBase*>& writers,
 
 void Node::finish(marths_ServiceState final_state, const std::vector<const dds::WriterBase*>& flush) {
   set_state(final_state);
-  log(fmt::format("{} after {} of {}", final_state == marths_SERVICE_DONE ? "done" : "stopped",
-                  progress_.load(), total_.load()));
+  const char* verb = final_state == marths_SERVICE_DONE ? "done" : "stopped";
+  if (total_.load() > 0) {
+    log(fmt::format("{} after {} of {}", verb, progress_.load(), total_.load()));
+  } else {
+    log(fmt::format("{} after {} {}", verb, progress_.load(), progress_unit_));
+  }
   stop_status();
   report_deferred();
   publish_status();

@@ -123,6 +123,9 @@ class Node {
     total_.store(total, std::memory_order_relaxed);
   }
   void set_detail(const std::string& d);
+  // What an open-ended progress counts (total 0), for the last log line:
+  // "done after 110673 commands applied" rather than "... of 0".
+  void set_progress_unit(const char* unit) noexcept { progress_unit_ = unit; }
 
   // Publishes an Event and logs it. Not real-time safe.
   void event(marths_EventSeverity severity, const std::string& code, const std::string& message,
@@ -187,6 +190,7 @@ class Node {
   const std::atomic<std::uint64_t>* over_budget_ = nullptr;
   std::atomic<marths_ServiceState> state_{marths_SERVICE_STARTING};
   std::atomic<std::uint64_t> progress_{0}, total_{0};
+  const char* progress_unit_ = "samples";
   std::atomic<bool> aborted_{false};
   // A foreign TestControl seen by next_command(): how many, and the last one.
   std::atomic<std::uint64_t> foreign_commands_{0};

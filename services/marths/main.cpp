@@ -2,7 +2,7 @@
 //   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...] [--hosts HOSTS.yaml]
 //   marths deploy up|down|status HOSTS.yaml [--test TEST.yaml]
 //   marths ctl start|hold|resume|abort --test TEST.yaml
-//   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S]
+//   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S] [--follow]
 //   marths report DIR
 //   marths sysid TEST.yaml --out DIR
 //   marths design MODEL --out CONTROLLER
@@ -74,7 +74,8 @@ int main(int argc, char** argv) {
   mon_cmd->add_option("--security", mon.security, "DDS Security folder (scripts/make_security.sh), as the services");
   mon_cmd->add_flag("--json", mon.json, "one JSON object per refresh, one per line");
   mon_cmd->add_flag("--fail-on-miss", mon.fail_on_miss, "exit with code 3 at the first deadline miss");
-  mon_cmd->add_option("--duration", mon.duration_s, "stop after this many seconds (default: until Ctrl-C)");
+  mon_cmd->add_option("--duration", mon.duration_s, "stop after this many seconds (default: when the test has ended)");
+  mon_cmd->add_flag("--follow", mon.follow, "keep watching after the test has ended, until Ctrl-C or --duration");
   mon_cmd->add_option("--rate", mon.refresh_hz, "refreshes per second (default 2)");
 
   marths::launcher::ReportOptions rep;

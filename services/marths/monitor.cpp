@@ -118,8 +118,14 @@ std::string to_json(const MonitorView& v, double elapsed_s, const std::string& t
   std::string j = fmt::format("{{\"time_ns\": {}, \"elapsed_s\": {:.3f}, \"test\": {}, \"domain\": {}", wall_ns(),
                               elapsed_s, js(test), domain);
   if (state) {
-    j += fmt::format(", \"phase\": {}, \"step\": {}, \"reason\": {}", js(phase_name(state->phase)), state->step,
-                     js(state->reason));
+    // TestState is published on a change of phase; the step it carries is
+    // the step of that change. The test's step now is the controller's
+    // progress (its loop answers every Target), which ServiceStatus carries.
+    std::uint64_t step = state->step;
+    if (auto it = v.services.find("controller"); it != v.services.end())
+      step = std::max<std::uint64_t>(step, it->second.status.progress);
+    j += fmt::format(", \"phase\": {}, \"step\": {}, \"phase_step\": {}, \"reason\": {}",
+                     js(phase_name(state->phase)), step, state->step, js(state->reason));
   } else {
     j += ", \"phase\": null, \"step\": null, \"reason\": null";
   }
@@ -129,15 +135,22 @@ std::string to_json(const MonitorView& v, double elapsed_s, const std::string& t
   for (const auto& [name, sv] : v.services) {
     const marths_ServiceStatus& s = sv.status;
     const marths_LoopStats& l = s.loop;
+    // A service in lockstep (or not yet started) runs no timed loop: null,
+    // not a row of zeros that reads like a measurement.
+    const std::string loop =
+        l.cycles == 0
+            ? std::string("null")
+            : fmt::format("{{\"cycles\": {}, \"overruns\": {}, \"period_us\": {{\"min\": {:.1f}, \"p50\": {:.1f}, "
+                          "\"p99\": {:.1f}, \"max\": {:.1f}}}, \"exec_us\": {{\"p50\": {:.1f}, \"p99\": {:.1f}, "
+                          "\"max\": {:.1f}}}, \"wake_late_us\": {{\"p99\": {:.1f}, \"max\": {:.1f}}}}}",
+                          l.cycles, l.overruns, us(l.period_min_ns), us(l.period_p50_ns), us(l.period_p99_ns),
+                          us(l.period_max_ns), us(l.exec_p50_ns), us(l.exec_p99_ns), us(l.exec_max_ns),
+                          us(l.wake_late_p99_ns), us(l.wake_late_max_ns));
     j += fmt::format(
         "{}{}: {{\"state\": {}, \"host\": {}, \"pid\": {}, \"alive\": {}, \"age_s\": {:.3f}, \"progress\": {}, "
-        "\"total\": {}, \"test_hash\": \"{:016x}\", \"loop\": {{\"cycles\": {}, \"overruns\": {}, \"period_us\": "
-        "{{\"min\": {:.1f}, \"p50\": {:.1f}, \"p99\": {:.1f}, \"max\": {:.1f}}}, \"exec_us\": {{\"p50\": {:.1f}, "
-        "\"p99\": {:.1f}, \"max\": {:.1f}}}, \"wake_late_us\": {{\"p99\": {:.1f}, \"max\": {:.1f}}}}}, \"detail\": {}}}",
+        "\"total\": {}, \"test_hash\": \"{:016x}\", \"loop\": {}, \"detail\": {}}}",
         first ? "" : ", ", js(name), js(state_name(s.state)), js(s.host), s.pid, sv.alive ? "true" : "false", sv.age_s,
-        s.progress, s.total, s.test_hash, l.cycles, l.overruns, us(l.period_min_ns), us(l.period_p50_ns),
-        us(l.period_p99_ns), us(l.period_max_ns), us(l.exec_p50_ns), us(l.exec_p99_ns), us(l.exec_max_ns),
-        us(l.wake_late_p99_ns), us(l.wake_late_max_ns), js(s.detail));
+        s.progress, s.total, s.test_hash, loop, js(s.detail));
     first = false;
   }
   j += "}, \"topics\": {";
@@ -192,6 +205,21 @@ std::string to_table(const MonitorView& v, double elapsed_s, const std::string& 
   }
   return o;
 }
+
+namespace {
+
+// The test has ended (DONE or ABORTED) and every service seen has said its
+// last word (DONE or FAILED) or is gone: nothing more will change.
+bool test_over(const marths_TestState* st, const std::map<std::string, ServiceView>& services) {
+  if (!st || (st->phase != marths_PHASE_DONE && st->phase != marths_PHASE_ABORTED)) return false;
+  for (const auto& [name, v] : services) {
+    const bool final = v.status.state == marths_SERVICE_DONE || v.status.state == marths_SERVICE_FAILED;
+    if (v.alive && !final) return false;
+  }
+  return !services.empty();
+}
+
+}  // namespace
 
 int monitor(const MonitorOptions& o) {
   int domain = o.domain;
@@ -276,6 +304,12 @@ int monitor(const MonitorOptions& o) {
       break;
     }
     if (o.duration_s > 0 && elapsed >= o.duration_s) break;
+    if (!o.follow && test_over(st, services)) {
+      std::cerr << fmt::format("marths monitor: test {} {} at step {}; every service has stopped (--follow keeps "
+                               "watching for the next test)\n",
+                               partition, phase_name(st->phase), st->step);
+      break;
+    }
     next += period;
     std::this_thread::sleep_until(next);
   }

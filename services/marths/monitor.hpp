@@ -21,7 +21,8 @@ struct MonitorOptions {
   std::string security;            // scripts/make_security.sh DIR (identity "monitor"); empty: off
   bool json = false;               // one JSON object per refresh, one per line
   bool fail_on_miss = false;       // exit 3 at the first deadline miss seen
-  double duration_s = 0.0;         // 0: until SIGINT/SIGTERM
+  double duration_s = 0.0;         // 0: no limit
+  bool follow = false;             // keep watching after the test has ended
   double refresh_hz = 2.0;
 };
 

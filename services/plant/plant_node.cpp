@@ -91,6 +91,7 @@ class PlantNode {
 
   int run() {
     node_.set_status_hook([this] { report_refusals(); });
+    node_.set_progress_unit("command ticks applied");
     node_.start_status();
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
       node_.finish(marths_SERVICE_FAILED, {});

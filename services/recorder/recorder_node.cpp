@@ -219,6 +219,7 @@ int run(int argc, char** argv) {
     node.watch(*readers[i], stats[i]);
     ws.attach(*readers[i]);
   }
+  node.set_progress_unit("Restoring samples recorded");
   node.start_status(0.2);
 
   // What the other services last said about themselves: their final status

@@ -6,7 +6,11 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import record  # noqa: E402  (tests/record.py: the one reader of record.mat)
 
 BIN = os.environ.get("MARTHS_BIN_DIR", "")
 SRC = os.environ.get("MARTHS_SOURCE_DIR", "")
@@ -90,18 +94,5 @@ def summary(out):
         return json.load(f)
 
 
-def load_record(path):
-    import h5py
-    import numpy as np
-    rec = {}
-    with h5py.File(path, "r") as f:
-        for g in f:
-            rec[g] = {k: np.asarray(f[g][k][()]) for k in f[g]}
-    return rec
-
-
-def contiguous(indices):
-    import numpy as np
-    if len(indices) == 0:
-        return True
-    return bool(np.all(np.diff(indices.astype(np.int64)) == 1))
+load_record = record.load
+contiguous = record.contiguous

@@ -30,8 +30,7 @@ def ctl(out, command):
 
 
 def commands(rec):
-    c = rec["ActuatorCommand"]["stroke_cmd"]
-    return c if c.shape[-1] == 6 else c.T
+    return rec["ActuatorCommand"]["stroke_cmd"]
 
 
 def phases(rec):
@@ -222,7 +221,7 @@ class Faults(unittest.TestCase):
         last_cmd_tick = int(rec["ActuatorCommand"]["tick"][-1])
         last_cmd = commands(rec)[-1]
         daq = rec["DaqSample"]
-        stroke = daq["stroke"] if daq["stroke"].shape[-1] == 6 else daq["stroke"].T
+        stroke = daq["stroke"]
         after = daq["command_tick"] == last_cmd_tick
         self.assertGreater(after.sum(), 2048, "the plant went on scanning while it held")
         # Held: after settling (0.25 s), every scan is at the last command,

@@ -44,14 +44,6 @@ SETS = [f"rates.simulation={SIM_HZ} Hz", f"rates.control={CONTROL_HZ} Hz", f"con
 PAUSE_S = 0.5
 
 
-def x_commands(rec):
-    tick = rec["ActuatorCommand"]["tick"].ravel().astype(np.int64)
-    c = rec["ActuatorCommand"]["stroke_cmd"]
-    c = c if c.shape[-1] == 6 else c.T
-    o = np.argsort(tick)
-    return tick[o], c[o]
-
-
 class LateTargets(unittest.TestCase):
     def test_numsub_paused_slows_down_and_completes(self):
         ref_out = lib.fresh_dir("late_ref")
@@ -90,7 +82,7 @@ class LateTargets(unittest.TestCase):
         self.assertFalse([e for e in s["events"] if e["code"] == "late_hold"], "halted on the late Target")
 
         rec = lib.load_record(os.path.join(out, "record.mat"))
-        tick, c = x_commands(rec)
+        tick, c = lib.record.commands(rec)
         self.assertTrue(np.all(np.diff(tick) == 1), "ActuatorCommand ticks are not contiguous in the record")
         inc = float(np.max(np.abs(np.diff(c, axis=0))))
         self.assertLessEqual(inc, 2.0 * smooth, f"largest increment {inc * 1e6:.3f} um/tick, smooth {smooth * 1e6:.3f}")

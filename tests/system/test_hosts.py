@@ -43,6 +43,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import record  # noqa: E402  (tests/record.py: the one reader of record.mat)
+
 BIN = os.environ.get("MARTHS_BIN_DIR", "")
 SRC = os.environ.get("MARTHS_SOURCE_DIR", "")
 NETDELAY = os.environ.get("MARTHS_NETDELAY", "")
@@ -169,15 +172,7 @@ hosts:
 
 def commands(out):
     """The recorded actuator commands, in tick order (N x 6)."""
-    import h5py
-    import numpy as np
-    with h5py.File(os.path.join(out, "record.mat"), "r") as f:
-        tick = np.asarray(f["ActuatorCommand"]["tick"][()]).ravel()
-        cmd = np.asarray(f["ActuatorCommand"]["stroke_cmd"][()])
-    if cmd.shape[0] != tick.shape[0]:
-        cmd = cmd.T
-    order = np.argsort(tick)
-    return tick[order], cmd[order]
+    return record.commands(record.load(out))
 
 
 def max_increment(out):
@@ -199,13 +194,13 @@ def link_figures(out):
     """Latencies over the site link from the record (one machine, one clock,
     so one-way times are valid here): Target site -> ops, and the loop's round
     trip Restoring(k) sent at lab -> Target(k+1) received at ops, in ms."""
-    import h5py
     import numpy as np
-    with h5py.File(os.path.join(out, "record.mat"), "r") as f:
-        def col(g, k):
-            return np.asarray(f[g][k][()]).ravel().astype(np.int64)
-        t_step, t_send, t_recv = col("Target", "step"), col("Target", "send_time_ns"), col("Target", "recv_time_ns")
-        r_step, r_send = col("Restoring", "step"), col("Restoring", "send_time_ns")
+    rec = record.load(out)
+
+    def col(g, k):
+        return rec[g][k].astype(np.int64)
+    t_step, t_send, t_recv = col("Target", "step"), col("Target", "send_time_ns"), col("Target", "recv_time_ns")
+    r_step, r_send = col("Restoring", "step"), col("Restoring", "send_time_ns")
     q = lambda v: {"p50": round(float(np.percentile(v, 50)), 1), "p99": round(float(np.percentile(v, 99)), 1),
                    "max": round(float(np.max(v)), 1)}
     recv_of = dict(zip(t_step.tolist(), t_recv.tolist()))
