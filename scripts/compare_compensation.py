@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Compensation modes compared on the same runs (issue 9): the paper example
+"""Compensation modes compared on the same runs: the paper example
 and the multi-axial case, each run in lockstep once per mode given with
 --modes (any value of controller.compensation: none, feedforward,
 extrapolation, ff+fb, ...), with the same controller file for every mode but

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Soak benchmark (issue 8): the paper example in realtime mode at the default
+# Soak benchmark: the paper example in realtime mode at the default
 # rates (simulation 1024 Hz, control 4096 Hz) for SECONDS (default 600) of
 # record, with the recorder. The 53.7-s El Centro record is repeated end to
 # end in a csv (in g, 0.01 s) to cover the run. In the same invocation: the

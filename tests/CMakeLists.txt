@@ -110,7 +110,7 @@ target_link_libraries(test_hosts_file PRIVATE marths_dds)
 marths_test(test_cross_site_deadline dds system/test_cross_site_deadline.cpp)
 target_link_libraries(test_cross_site_deadline PRIVATE marths_dds)
 
-# Multi-host system tests (issue 7): three hosts as network namespaces, one
+# Multi-host system tests: three hosts as network namespaces, one
 # test with a plain link and one with a delayed, lossy site link. They need
 # root, `ip netns` and iptables; without them they are skipped (exit 77) with
 # the reason. Domain ids 80-83; namespaces prefixed mh<a|b|c|d>-.
@@ -151,11 +151,11 @@ add_custom_target(marths_sysid_test_deps ALL DEPENDS marths marths-excite marths
 # The test's state machine (TestControl -> TestState) and the hold's time rate.
 marths_test(test_test_state_machine unit unit/test_test_state_machine.cpp)
 target_include_directories(test_test_state_machine PRIVATE ${PROJECT_SOURCE_DIR})
-# The controller's slow-down of the test's time for late Targets (issue 7).
+# The controller's slow-down of the test's time for late Targets.
 marths_test(test_late_target_pacer unit unit/test_late_target_pacer.cpp)
 target_include_directories(test_late_target_pacer PRIVATE ${PROJECT_SOURCE_DIR})
 
-# Faults, bad input and the test's state machine end to end (issue 8), one
+# Faults, bad input and the test's state machine end to end, one
 # DDS domain per test (85..92), records read back by h5py.
 add_executable(inject_sample integration/inject_sample.cpp)
 target_link_libraries(inject_sample PRIVATE marths_dds)
@@ -172,7 +172,7 @@ foreach(name ${MARTHS_FAULT_TESTS})
   marths_py_test(integration/test_faults.py ${name} dds 180 "MARTHS_INJECT=$<TARGET_FILE:inject_sample>")
 endforeach()
 add_dependencies(marths_py_test_deps inject_sample)
-# Late Targets in realtime: numsub paused, the controller slows down (issue 7, domains 140-141).
+# Late Targets in realtime: numsub paused, the controller slows down (domains 140-141).
 marths_py_test(integration/test_late_targets.py LateTargets.test_numsub_paused_slows_down_and_completes dds 180)
 # The general numerical substructure over real DDS (domains 70-74).
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)

@@ -1,4 +1,4 @@
-# A multi-axial case of our own (issue 9): a one-story 3D frame, a rigid
+# A multi-axial case of our own: a one-story 3D frame, a rigid
 # 800 kg floor block on four rubber columns like the specimen (0.3 m,
 # diameter 0.1 m, 19.9 N/mm laterally) at the corners of a 0.5 x 0.4 m grid,
 # its mass centre 0.1 m / 0.08 m off the grid's centre (torsion) and 0.2 m

@@ -1,4 +1,4 @@
-// Plant uncertainty for robustness studies (issue 9): one draw of the RTHS
+// Plant uncertainty for robustness studies: one draw of the RTHS
 // benchmark's parametric uncertainty, per seed. One sigma, per actuator:
 // beta1 +-3.3, beta2 +-3.3e3, a3 +-1.3 (the benchmark's servo-valve and
 // actuator parameters, around the test definition's nominal values); the

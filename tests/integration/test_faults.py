@@ -1,4 +1,4 @@
-"""Faults, bad input and the test's state machine end to end (issue 8): real
+"""Faults, bad input and the test's state machine end to end: real
 services over real Cyclone DDS on loopback, driven by `marths run` and
 `marths ctl`, the record read back by h5py. Lockstep unless the fault only
 shows in realtime (the plant holding on its own clock). Domains 85..92.

@@ -1,4 +1,4 @@
-"""Late Targets in realtime (issue 7): numsub is stopped (SIGSTOP) for 0.5 s
+"""Late Targets in realtime: numsub is stopped (SIGSTOP) for 0.5 s
 mid-test, so that no Target comes; the controller slows the test's time to
 rest on the predicted path (controller.slow_down), waits, and speeds back up
 when numsub answers again. Real services over real Cyclone DDS on loopback,

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The paper example across three hosts (issue 7), each a network namespace
+"""The paper example across three hosts, each a network namespace
 joined by veth links to a bridge (tests/system/netns.sh): numsub on `site`,
 controller and plant on `lab`, the supervisor (`marths run --hosts`), the
 recorder and the monitor on `ops`, every host with the WAN DDS profile
