@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "common/config.hpp"
+#include "common/vec6.hpp"
 
 namespace marths::sysid {
 
-using Vec6 = std::array<double, 6>;
 
 struct ExcitationParams {
   double rate_hz = 1024.0;       // sample rate (the simulation rate)

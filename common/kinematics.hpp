@@ -6,9 +6,11 @@
 
 #include <array>
 
+#include "common/vec6.hpp"
+
 namespace marths::kinematics {
 
-using Vec6 = std::array<double, 6>;  // (x, y, z, rx, ry, rz) or six actuators
+using marths::Vec6;  // (x, y, z, rx, ry, rz) or six actuators
 
 class Kinematics {
  public:

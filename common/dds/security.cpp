@@ -1,7 +1,9 @@
 #include "common/dds/security.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <cstring>
+#include <string_view>
 #include <fstream>
 #include <vector>
 
@@ -22,6 +24,25 @@ std::filesystem::path existing(const std::filesystem::path& p, const char* what,
   }
   if (!std::ifstream(p)) throw SecurityError(fmt::format("--security: cannot read {} of {}: {}", what, service, p.string()));
   return p;
+}
+
+// Cyclone warns "Remote secure participant a:b:c:d not allowed" when a
+// peer's discovery data arrives before its handshake has completed, and
+// again for a peer that never authenticates. Said raw, the first reads like
+// a refusal of a participant that a later line reports as authenticated:
+// the line is kept, with what it means. Everything else goes to stderr as
+// Cyclone's own sink writes it.
+void log_sink(void*, const dds_log_data_t* d) {
+  std::string_view m(d->message, d->size);
+  while (!m.empty() && (m.back() == '\n' || m.back() == '\r')) m.remove_suffix(1);
+  if (m.find("Remote secure participant") != std::string_view::npos && m.find("not allowed") != std::string_view::npos) {
+    std::fprintf(stderr,
+                 "%.*s: DDS Security refuses its data until it has authenticated (a later \"joined ... "
+                 "(authenticated)\" line for it means the handshake then succeeded)\n",
+                 static_cast<int>(m.size()), m.data());
+  } else {
+    std::fprintf(stderr, "%.*s\n", static_cast<int>(m.size()), m.data());
+  }
 }
 
 }  // namespace
@@ -79,6 +100,7 @@ dds::Qos participant_qos(const std::filesystem::path& dir, const std::string& se
 
 dds::Participant make_participant(dds_domainid_t domain, const std::string& dir, const std::string& service) {
   if (dir.empty()) return dds::Participant(domain);
+  dds_set_log_sink(log_sink, nullptr);
   const dds::Qos qos = participant_qos(dir, service);
   try {
     return dds::Participant(domain, &qos);
