@@ -13,6 +13,7 @@ add_library(marths_core
   config_structure.cpp
   ground_motion.cpp
   metrics.cpp
+  mode.cpp
   rt_loop.cpp
 )
 add_library(marths::core ALIAS marths_core)

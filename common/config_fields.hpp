@@ -41,7 +41,7 @@ class Fields {
                          const YAML::Node& at = YAML::Node()) const {
     // A value given with --set has no line in the file: a line number
     // would point at something the user did not write.
-    if (override_keys().count(field)) throw ConfigError(fmt::format("{}: {} (given with --set): {}", file_, field, what));
+    if (override_keys().count(field)) throw ConfigError(fmt::format("{}: {}: {} (given with --set)", file_, field, what));
     std::string where = file_;
     if (at && at.Mark().line >= 0) where += fmt::format(":{}", at.Mark().line + 1);
     throw ConfigError(fmt::format("{}: {}: {}", where, field, what));

@@ -18,6 +18,7 @@
 
 #include "common/config.hpp"
 #include "common/dds/dds.hpp"
+#include "common/mode.hpp"
 #include "common/histogram.hpp"
 #include "common/dds/qos.hpp"
 #include "common/rt_loop.hpp"
@@ -28,14 +29,6 @@ class App;
 }
 
 namespace marths {
-
-enum class Mode { lockstep, realtime };
-Mode parse_mode(const std::string& s);  // throws ConfigError
-const char* to_string(Mode m);
-// What a definition allows in a mode: structure.integrator.method cvode (the
-// offline reference, no bound on a step's cost) only in lockstep. Throws
-// ConfigError naming the file and the field.
-void check_mode_allowed(const TestDefinition& t, Mode m);
 
 struct NodeOptions {
   std::string test;                  // TEST.yaml

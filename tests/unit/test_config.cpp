@@ -138,7 +138,8 @@ TEST(Config, UnknownKeysAreErrors) {
 
 TEST(Config, AnErrorInASetValueNamesSetNotALine) {
   const std::string e = error_of(kExample, {"test.domain_id=300"});
-  EXPECT_NE(e.find("test.domain_id (given with --set)"), std::string::npos) << e;
+  EXPECT_NE(e.find("test.domain_id: "), std::string::npos) << e;
+  EXPECT_NE(e.find("(given with --set)"), std::string::npos) << e;
   EXPECT_NE(e.find("300"), std::string::npos) << "the offending value: " << e;
   EXPECT_EQ(e.find(".yaml:1:"), std::string::npos) << "a line of the file: " << e;
 }

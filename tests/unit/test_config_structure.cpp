@@ -2,7 +2,7 @@
 // elements, integrator, interfaces, three ground-motion components, and
 // errors that name the file:line, the field and the value.
 #include "common/config.hpp"
-#include "common/dds/node.hpp"
+#include "common/mode.hpp"
 
 #include <gtest/gtest.h>
 
