@@ -63,30 +63,61 @@ def wait_for_child(run, exe, timeout=20.0):
     raise AssertionError(f"{exe} not started by marths run within {timeout} s")
 
 
-def wait_for_step(out, run, step, timeout=90.0):
-    """Until numsub has answered `step` (its progress in ServiceStatus, read
-    with `marths monitor --json`): the fault then comes mid-test, however
-    loaded the machine is."""
+def watch(out, run, until, what, timeout=90.0):
+    """Reads the run's `marths monitor --json` (20 lines a second) until
+    `until(view)` is true: a fault or a command then comes at an observed
+    point of the test, however fast or loaded the machine is."""
     end = time.monotonic() + timeout
     while time.monotonic() < end and not os.path.exists(os.path.join(out, "test.yaml")):
         time.sleep(0.05)
     mon = subprocess.Popen([MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
-                            "--duration", str(int(timeout)), "--rate", "20"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                           text=True)
+                            "--duration", str(int(timeout)), "--rate", "20"], stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL, text=True)
     try:
         for line in mon.stdout:
             try:
-                progress = json.loads(line)["services"].get("numsub", {}).get("progress", 0)
-            except (ValueError, KeyError):
+                view = json.loads(line)
+            except ValueError:
                 continue
-            if progress >= step:
-                return
+            if until(view):
+                return view
             if run.poll() is not None or time.monotonic() > end:
                 break
     finally:
         mon.terminate()
         mon.wait()
-    raise AssertionError(f"numsub did not reach step {step}: the run ended or stalled")
+    raise AssertionError(f"{what}: the run ended or stalled first")
+
+
+def progress(view, service):
+    return view["services"].get(service, {}).get("progress", 0)
+
+
+def wait_for_step(out, run, step, timeout=90.0):
+    """Until numsub has answered `step` (its progress in ServiceStatus)."""
+    watch(out, run, lambda v: progress(v, "numsub") >= step, f"numsub did not reach step {step}", timeout)
+
+
+def wait_for_rest(out, run, ticks, timeout=90.0):
+    """Held: until the controller's step has stood still (it has slowed to
+    rest along the path) and the plant has then applied `ticks` more
+    commands, all at rest."""
+    seen = {"step": None, "still": 0, "from": None}
+
+    def at_rest_long_enough(v):
+        step, tick = progress(v, "controller"), progress(v, "plant")
+        if v["services"].get("controller", {}).get("state") != "held":
+            seen["still"], seen["step"] = 0, None
+            return False
+        if seen["from"] is None:
+            seen["still"] = seen["still"] + 1 if step == seen["step"] else 0
+            seen["step"] = step
+            if seen["still"] >= 5:  # 0.25 s without a step
+                seen["from"] = tick
+            return False
+        return tick >= seen["from"] + ticks
+
+    watch(out, run, at_rest_long_enough, f"not {ticks} ticks at rest", timeout)
 
 
 def summary(out):

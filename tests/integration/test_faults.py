@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import unittest
 
 import numpy as np
@@ -88,7 +87,7 @@ def kill_mid_test(tc, name, domain, service, *sets, hold=False, **kw):
     if hold:
         h = ctl(out, "hold")
         tc.assertEqual(h.returncode, 0, h.stdout + h.stderr)
-        time.sleep(1.0)
+        lib.wait_for_rest(out, run, 1000)
     os.kill(pid, signal.SIGKILL)
     output, _ = run.communicate(timeout=150)
     tc.assertNotEqual(run.returncode, 0, output)
@@ -114,7 +113,8 @@ class Faults(unittest.TestCase):
         h = ctl(out, "hold")
         self.assertEqual(h.returncode, 0, h.stdout + h.stderr)
         self.assertIn("is held", h.stdout)
-        time.sleep(1.0)
+        # At rest on the path for a while: the record shows the rest.
+        lib.wait_for_rest(out, run, 2500)
         again = ctl(out, "hold")
         self.assertNotEqual(again.returncode, 0, "a second hold is refused")
         self.assertIn("already held", again.stderr)
