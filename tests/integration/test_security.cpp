@@ -193,12 +193,25 @@ TEST_F(Security, CertifiedIntruderWithoutPermissionIsRefused) {
   // ActuatorCommand: numsub's (it writes Target) and the recorder's (it reads
   // everything). Cyclone refuses the writer itself.
   const auto out = fresh_dir("marths_sec_noperm");
-  auto run = std::async(std::launch::async, [&] { return sh(run_cmd(out, 97, true, kAtRest)); });
+  // Long enough for both intruders to join while it runs (the plant must be
+  // there to log them); at rest, so nothing asserted depends on it.
+  const std::string at_rest_8s = "--mode lockstep --set test.duration=8 --set ground_motion.scale=0";
+  auto run = std::async(std::launch::async, [&] { return sh(run_cmd(out, 97, true, at_rest_8s)); });
   auto observer = std::async(std::launch::async, [&] { return sh(intruder("observe", 97, "recorder", "--duration 40")); });
-  sleep(3);  // while the test runs
+  // While the test runs: numsub has answered step 500 (its progress, read
+  // with the certified monitor), however fast or loaded the machine is.
+  const Result running =
+      sh("timeout 60 sh -c 'until [ -f " + (out / "test.yaml").string() + " ]; do sleep 0.05; done; " + kBin +
+         "/marths monitor --test " + (out / "test.yaml").string() + " --security " + dir_.string() +
+         " --json --rate 20 --duration 60 | grep -m1 -E \"\\\"numsub\\\": [{][^}]*\\\"progress\\\": "
+         "([5-9][0-9]{2}|[1-9][0-9]{3,})\" >/dev/null'");
+  ASSERT_EQ(running.exit_code, 0) << "numsub never reached step 500: " << running.output;
+  auto as_numsub = std::async(std::launch::async, [&] { return sh(intruder("write", 97, "numsub", "--duration 2")); });
+  auto as_recorder =
+      std::async(std::launch::async, [&] { return sh(intruder("write", 97, "recorder", "--duration 2")); });
+  const std::pair<const char*, Result> attacks[] = {{"numsub", as_numsub.get()}, {"recorder", as_recorder.get()}};
   std::vector<std::string> guids;
-  for (const char* who : {"numsub", "recorder"}) {
-    const Result attack = sh(intruder("write", 97, who, "--duration 2"));
+  for (const auto& [who, attack] : attacks) {
     std::cout << who << ": " << attack.output;
     guids.push_back(guid_of(attack.output));
     EXPECT_EQ(attack.exit_code, 3) << who << ": " << attack.output;
