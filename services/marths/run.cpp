@@ -165,6 +165,10 @@ int run(const RunOptions& o) {
   }
   fmt::print("marths run: {} ({} mode), sim {:g} Hz, control {:g} Hz, output in {}\n", t.name,
              to_string(mode), t.sim_rate_hz, t.control_rate_hz, o.out.string());
+  if (!security_dir.empty()) {
+    fmt::print("  DDS Security on: every participant authenticated and its topics granted by the CA in {}\n",
+               security_dir.string());
+  }
 
   Record rec;
   std::map<std::string, marths_ServiceStatus> status;
