@@ -9,7 +9,10 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # ---- numsub ----------------------------------------------------------------
 add_library(marths_numsub_model numsub/numsub_model.cpp numsub/structure_models.cpp
-  numsub/nonlinear_elements.cpp numsub/integrators.cpp numsub/structure_config.cpp)
+  numsub/nonlinear_elements.cpp numsub/structure_config.cpp numsub/input_checks.cpp
+  numsub/first_order_system.cpp numsub/cached_solver.cpp numsub/schur_solver.cpp
+  numsub/cholmod_ldlt.cpp numsub/newmark.cpp numsub/sundials_integrator.cpp
+  numsub/cvode_reference.cpp)
 target_include_directories(marths_numsub_model PUBLIC ${PROJECT_SOURCE_DIR})
 # KLU comes with SuiteSparse (libsuitesparse-dev), a dependency of libsundials-dev.
 find_library(KLU_LIBRARY klu REQUIRED)

@@ -6,20 +6,15 @@
 
 #include <cmath>
 #include <complex>
-#include <cstdio>
-#include <cstdlib>
 #include <numbers>
 #include <string>
+
+#include "services/numsub/input_checks.hpp"
+#include "services/numsub/sundials_check.hpp"
 
 namespace marths::numsub {
 
 namespace {
-
-std::string num(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
 
 std::string shape(const Eigen::MatrixXd& m) {
   return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
@@ -55,16 +50,6 @@ void require_finite_input(const char* name, const std::array<double, N>& a) {
                                   std::to_string(i) + "] = " + num(a[i]));
     }
   }
-}
-
-void check_flag(int flag, const char* function) {
-  if (flag >= 0) return;  // positive flags are warnings/informational returns
-  std::string msg = std::string(function) + " failed: flag " + std::to_string(flag);
-  if (char* name = ERKStepGetReturnFlagName(flag)) {
-    msg += std::string(" (") + name + ")";
-    std::free(name);  // SUNDIALS hands over a malloc'd string
-  }
-  throw std::runtime_error(msg);
 }
 
 // Stability polynomial of any 4-stage 4th-order explicit RK. Zonneveld 5(3)4
@@ -248,15 +233,15 @@ Integrator::Integrator(const LinearModel& model, double dt) : impl_(std::make_un
 
   // Context, vector, integrator, options, user data: the SUNDIALS example
   // order; the destructor of Impl frees in reverse.
-  check_flag(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
+  check(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
   s.y = N_VNew_Serial(static_cast<sunindextype>(n2), s.ctx);
   if (s.y == nullptr) throw std::runtime_error("N_VNew_Serial failed: returned NULL");
   N_VConst(0.0, s.y);
   s.mem = ERKStepCreate(&Impl::rhs, 0.0, s.y, s.ctx);
   if (s.mem == nullptr) throw std::runtime_error("ERKStepCreate failed: returned NULL");
-  check_flag(ERKStepSetTableNum(s.mem, ARKODE_ZONNEVELD_5_3_4), "ERKStepSetTableNum");
-  check_flag(ERKStepSetFixedStep(s.mem, dt), "ERKStepSetFixedStep");
-  check_flag(ERKStepSetUserData(s.mem, &s), "ERKStepSetUserData");
+  check(ERKStepSetTableNum(s.mem, ARKODE_ZONNEVELD_5_3_4), "ERKStepSetTableNum");
+  check(ERKStepSetFixedStep(s.mem, dt), "ERKStepSetFixedStep");
+  check(ERKStepSetUserData(s.mem, &s), "ERKStepSetUserData");
 }
 
 Integrator::~Integrator() = default;
@@ -296,9 +281,9 @@ void Integrator::step(const std::array<double, 3>& ag0, const std::array<double,
   // keeps the step counters and allocates nothing). ONE_STEP mode then takes
   // exactly one fixed step and returns y_n+1 itself, not an interpolant, and
   // needs no tstop round-off logic.
-  check_flag(ERKStepReset(s.mem, s.t, s.y), "ERKStepReset");
+  check(ERKStepReset(s.mem, s.t, s.y), "ERKStepReset");
   double tret = 0.0;
-  check_flag(ERKStepEvolve(s.mem, s.t + s.dt, s.y, &tret, ARK_ONE_STEP), "ERKStepEvolve");
+  check(ERKStepEvolve(s.mem, s.t + s.dt, s.y, &tret, ARK_ONE_STEP), "ERKStepEvolve");
   ++s.count;
   // k*dt rather than a running sum, so the clock does not drift over long runs.
   s.t = static_cast<double>(s.count) * s.dt;
@@ -339,7 +324,7 @@ void Integrator::boundary(const std::array<double, 3>& ag, const Vec6& r_e, Vec6
 
 long Integrator::steps_taken() const {
   long nst = 0;
-  check_flag(ERKStepGetNumSteps(impl_->mem, &nst), "ERKStepGetNumSteps");
+  check(ERKStepGetNumSteps(impl_->mem, &nst), "ERKStepGetNumSteps");
   return nst;
 }
 
