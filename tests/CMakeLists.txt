@@ -181,6 +181,8 @@ marths_test(test_config_structure unit unit/test_config_structure.cpp)
 target_link_libraries(test_config_structure PRIVATE marths_dds)
 marths_test(test_numsub_alloc unit unit/test_numsub_alloc.cpp)
 target_link_libraries(test_numsub_alloc PRIVATE marths_numsub_model)
+marths_test(test_numsub_step unit unit/test_numsub_step.cpp)
+target_link_libraries(test_numsub_step PRIVATE marths_numsub_model)
 # Compensator design (feedforward inverse of the identified model) and the
 # controller's Compensator block, math only.
 marths_test(test_design unit unit/test_design.cpp)

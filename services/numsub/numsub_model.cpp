@@ -4,12 +4,19 @@
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdio>
+#include <exception>
 #include <numbers>
 #include <string>
 
+#include <fmt/format.h>
+
+#include "common/config.hpp"
 #include "services/numsub/input_checks.hpp"
+#include "services/numsub/structure_config.hpp"
 #include "services/numsub/sundials_check.hpp"
 
 namespace marths::numsub {
@@ -326,6 +333,190 @@ long Integrator::steps_taken() const {
   long nst = 0;
   check(ERKStepGetNumSteps(impl_->mem, &nst), "ERKStepGetNumSteps");
   return nst;
+}
+
+// ---------------------------------------------------------------------------
+
+// The model families behind one face, each with its interfaces. Any of
+// these may throw from step() or boundary(); SubstructureModel::step catches.
+class SubstructureModel::Backend {
+ public:
+  virtual ~Backend() = default;
+  // Cartesian x, v, a of interface i at the current state.
+  virtual void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e,
+                        BoundaryState& out) = 0;
+  // false: the step did not converge (the state is left at its start), and
+  // failure() says why.
+  virtual bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) = 0;
+  virtual const char* failure() const { return ""; }
+};
+
+namespace {
+
+class SdofBackend final : public SubstructureModel::Backend {
+ public:
+  SdofBackend(const LinearModel& m, double dt) : integ_(m, dt) {}
+  void boundary(std::size_t, const Vec3& ag, std::span<const Vec6> r_e,
+                BoundaryState& out) override {
+    integ_.boundary(ag, r_e[0], out.x, out.v, out.a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    integ_.step(ag0, ag1, r_e[0]);
+    return true;
+  }
+
+ private:
+  Integrator integ_;
+};
+
+class GeneralBackend final : public SubstructureModel::Backend {
+ public:
+  GeneralBackend(const ModelFromDefinition& m, double dt)
+      : integ_(m.structure, m.elements, dt, m.options) {}
+  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e,
+                BoundaryState& out) override {
+    integ_.boundary(i, ag, r_e, out.x, out.v, out.a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    return integ_.step(ag0, ag1, r_e) == StepStatus::ok;
+  }
+  const char* failure() const override { return integ_.last_error(); }
+
+ private:
+  StructuralIntegrator integ_;
+};
+
+// The offline reference (integrator.method cvode, lockstep only): a CVODE
+// failure is that step's failure to converge, with CVODE's flag named.
+class CvodeBackend final : public SubstructureModel::Backend {
+ public:
+  CvodeBackend(const ModelFromDefinition& m, double dt)
+      : integ_(m.structure, m.elements, dt, m.cvode_options) {}
+  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e,
+                BoundaryState& out) override {
+    integ_.boundary(i, ag, r_e, out.x, out.v, out.a);
+  }
+  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
+    try {
+      integ_.step(ag0, ag1, r_e);
+    } catch (const std::exception& e) {  // offline, so the message may allocate
+      failure_ = e.what();
+      return false;
+    }
+    return true;
+  }
+  const char* failure() const override { return failure_.c_str(); }
+
+ private:
+  CvodeReference integ_;
+  std::string failure_;
+};
+
+}  // namespace
+
+SubstructureModel::SubstructureModel(const TestDefinition& t, std::vector<GroundMotion> records)
+    : records_(std::move(records)) {
+  if (records_.size() != t.ground_motions.size()) {
+    throw std::invalid_argument("SubstructureModel: " + std::to_string(records_.size()) +
+                                " ground-motion records for " +
+                                std::to_string(t.ground_motions.size()) + " components");
+  }
+  double duration = t.duration_s;
+  for (std::size_t c = 0; c < records_.size(); ++c) {
+    directions_.push_back(t.ground_motions[c].direction);
+    // Several components: the test ends with the shortest record.
+    duration = duration > 0.0 ? std::min(duration, records_[c].duration()) : records_[c].duration();
+  }
+  const auto& s = t.structure;
+  dt_ = 1.0 / t.sim_rate_hz;
+  n_steps_ = static_cast<std::uint64_t>(std::floor(duration / dt_ + 1e-9));
+  if (s.type == "sdof") {
+    const LinearModel m = make_sdof(s.stiffness, s.physical_stiffness, s.frequency_hz,
+                                    s.damping_ratio, t.ground_motion.direction);
+    backend_ = std::make_unique<SdofBackend>(m, dt_);
+    sites_ = {t.site};
+    description_ = fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m",
+                               m.M(0, 0), m.C(0, 0), m.K(0, 0));
+  } else {
+    const ModelFromDefinition m = model_from_definition(t);
+    if (m.cvode) {
+      backend_ = std::make_unique<CvodeBackend>(m, dt_);
+    } else {
+      backend_ = std::make_unique<GeneralBackend>(m, dt_);
+    }
+    sites_ = m.sites;
+    description_ = m.description;
+  }
+  zero_forces_.assign(sites_.size(), Vec6{});
+}
+
+SubstructureModel::~SubstructureModel() = default;
+
+std::size_t SubstructureModel::interfaces() const { return sites_.size(); }
+const std::vector<int>& SubstructureModel::sites() const { return sites_; }
+const std::string& SubstructureModel::description() const { return description_; }
+double SubstructureModel::dt() const { return dt_; }
+std::uint64_t SubstructureModel::last_step() const { return n_steps_; }
+std::uint64_t SubstructureModel::step_index() const { return k_; }
+const char* SubstructureModel::failure() const { return failure_.data(); }
+std::size_t SubstructureModel::refused_interface() const { return refused_; }
+
+std::array<double, 3> SubstructureModel::ground(double t) const noexcept {
+  Vec3 ag{0.0, 0.0, 0.0};
+  for (std::size_t c = 0; c < records_.size(); ++c)
+    ag[static_cast<std::size_t>(directions_[c])] = records_[c].at(t);
+  return ag;
+}
+
+StepCode SubstructureModel::targets_with(std::span<const Vec6> r_e,
+                                         std::span<BoundaryState> out) noexcept {
+  if (out.size() != sites_.size()) {
+    std::snprintf(failure_.data(), failure_.size(), "targets: out has %zu entries, model has %zu interfaces",
+                  out.size(), sites_.size());
+    return StepCode::failed;
+  }
+  const Vec3 ag = ground(static_cast<double>(k_) * dt_);
+  try {
+    for (std::size_t i = 0; i < sites_.size(); ++i) backend_->boundary(i, ag, r_e, out[i]);
+  } catch (const std::exception& e) {
+    std::snprintf(failure_.data(), failure_.size(), "%s", e.what());
+    return StepCode::failed;
+  }
+  return StepCode::ok;
+}
+
+StepCode SubstructureModel::targets(std::span<BoundaryState> out) noexcept {
+  // Before the first Restoring the targets' accelerations see zero forces.
+  return targets_with(zero_forces_, out);
+}
+
+StepCode SubstructureModel::step(std::span<const Vec6> r_e, std::span<BoundaryState> out) noexcept {
+  if (k_ >= n_steps_) return StepCode::end_of_record;
+  if (r_e.size() != sites_.size()) {
+    std::snprintf(failure_.data(), failure_.size(), "step: r_e has %zu entries, model has %zu interfaces",
+                  r_e.size(), sites_.size());
+    return StepCode::failed;
+  }
+  for (std::size_t i = 0; i < r_e.size(); ++i) {
+    for (double f : r_e[i]) {
+      if (!std::isfinite(f)) {
+        refused_ = i;
+        return StepCode::non_finite_restoring;
+      }
+    }
+  }
+  const double tk = static_cast<double>(k_) * dt_;
+  try {
+    if (!backend_->step(ground(tk), ground(tk + dt_), r_e)) {
+      std::snprintf(failure_.data(), failure_.size(), "%s", backend_->failure());
+      return StepCode::not_converged;
+    }
+  } catch (const std::exception& e) {
+    std::snprintf(failure_.data(), failure_.size(), "%s", e.what());
+    return StepCode::failed;
+  }
+  ++k_;
+  return targets_with(r_e, out);
 }
 
 }  // namespace marths::numsub

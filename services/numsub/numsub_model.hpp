@@ -1,14 +1,26 @@
 // The numerical substructure as a pure model: linear structural dynamics
 //   M u'' + C u' + K u = -M (iota_x ag_x + iota_y ag_y + iota_z ag_z) - B r_E
-// (paper Eq. 2 with R^N(u) = K u), integrated with SUNDIALS at a fixed step.
+// (paper Eq. 2 with R^N(u) = K u), integrated with SUNDIALS at a fixed step,
+// and the loop's step of a test's model (SubstructureModel, below).
 // No DDS inside; the node in numsub_node.cpp feeds it.
 #pragma once
 
 #include <array>
+#include <cstddef>
+#include <cstdint>
 #include <memory>
+#include <span>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <Eigen/Dense>
+
+#include "common/ground_motion.hpp"
+
+namespace marths {
+struct TestDefinition;
+}
 
 namespace marths::numsub {
 
@@ -76,6 +88,77 @@ class Integrator {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+// What one step of the loop's model reports. The node turns a code into its
+// Event and exit status; the step itself formats no text.
+enum class StepCode {
+  ok,                    // integrated k -> k+1; the targets of k+1 are filled
+  end_of_record,         // k is the last step: nothing integrated, the test is complete
+  non_finite_restoring,  // a restoring force is not finite: refused, nothing integrated
+  not_converged,         // the step failed to converge; the state is the one at step k
+  failed,                // the integrator threw (a SUNDIALS failure); failure() says why
+};
+
+// Cartesian displacement, velocity and acceleration of one interface: what
+// a Target of that interface carries.
+struct BoundaryState {
+  Vec6 x{}, v{}, a{};
+};
+
+// The numerical substructure of a test definition with its ground motion,
+// stepped by the loop: the paper's SDOF (structure.type sdof, Integrator) or
+// a general structure (StructuralIntegrator, or CvodeReference for
+// integrator.method cvode). Pure math: the node owns DDS, timing and the
+// lifecycle, and feeds step() the restoring forces it received.
+class SubstructureModel {
+ public:
+  // Builds the model; all that may fail fails here. records: one per
+  // t.ground_motions entry, in that order; the test lasts t.duration_s or,
+  // if that is 0 or longer, the shortest record. Throws what make_sdof,
+  // model_from_definition and the integrators' constructors throw.
+  SubstructureModel(const TestDefinition& t, std::vector<GroundMotion> records);
+  ~SubstructureModel();
+  SubstructureModel(const SubstructureModel&) = delete;
+  SubstructureModel& operator=(const SubstructureModel&) = delete;
+
+  std::size_t interfaces() const;
+  const std::vector<int>& sites() const;   // site key of each interface
+  const std::string& description() const;  // one line for the log
+  double dt() const;
+  std::uint64_t last_step() const;         // steps 0..last_step() have targets
+  std::uint64_t step_index() const;        // k: the step whose targets are current
+
+  // Targets of step k into out (one per interface). Real-time safe.
+  StepCode targets(std::span<BoundaryState> out) noexcept;
+  // With the restoring forces of step k (one per interface), integrates to
+  // k + 1 and fills out with the targets of k + 1. Real-time safe: allocates
+  // nothing on the ok path. On any other code but a failed of the targets,
+  // k and the state are those before the call.
+  StepCode step(std::span<const Vec6> r_e, std::span<BoundaryState> out) noexcept;
+
+  // For the non-real-time side after a step: the integrator's message on
+  // not_converged or failed, the interface of a non_finite_restoring.
+  const char* failure() const;
+  std::size_t refused_interface() const;
+
+  class Backend;
+
+ private:
+  std::vector<GroundMotion> records_;
+  std::vector<int> directions_;
+  std::vector<int> sites_;
+  std::string description_;
+  double dt_ = 0.0;
+  std::uint64_t n_steps_ = 0, k_ = 0;
+  std::size_t refused_ = 0;
+  std::array<char, 512> failure_{};
+  std::unique_ptr<Backend> backend_;
+
+  std::vector<Vec6> zero_forces_;  // the restoring forces before the first Restoring
+
+  std::array<double, 3> ground(double t) const noexcept;
+  StepCode targets_with(std::span<const Vec6> r_e, std::span<BoundaryState> out) noexcept;
 };
 
 }  // namespace marths::numsub

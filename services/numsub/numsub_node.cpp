@@ -1,13 +1,15 @@
-// numsub: owns the numerical substructure, the ground motion and the
-// integrator. It is driven by Restoring samples: publish Target(k), wait for
-// Restoring(k), integrate to k+1 with the measured force, publish Target(k+1).
+// numsub: the node of the numerical substructure. SubstructureModel
+// (numsub_model.hpp) holds the structure, the ground motion and the
+// integrator; the node owns DDS, timing and the lifecycle, and turns the
+// model's step codes into Events. It is driven by Restoring samples: publish
+// Target(k), wait for Restoring(k), integrate to k+1 with the measured force,
+// publish Target(k+1).
 // The same loop serves lockstep and realtime; in realtime the controller's
 // clock sets the pace and late targets are the controller's to handle.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <memory>
-#include <span>
+#include <stdexcept>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -17,7 +19,6 @@
 #include "common/ground_motion.hpp"
 #include "common/dds/node.hpp"
 #include "services/numsub/numsub_model.hpp"
-#include "services/numsub/structure_config.hpp"
 
 namespace marths::numsub {
 namespace {
@@ -28,118 +29,16 @@ bool all_finite(const double (&v)[6]) {
   return true;
 }
 
-// The two model families behind one face: the paper's SDOF (numsub_model)
-// and the general structure (integrators.hpp), each with its interfaces.
-class Model {
- public:
-  virtual ~Model() = default;
-  virtual std::size_t interfaces() const = 0;
-  // Cartesian x, v, a of interface i at the current state.
-  virtual void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) = 0;
-  // false: the step did not converge (the state is left at its start).
-  virtual bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) = 0;
-  virtual std::string failure() const { return {}; }
-};
-
-class SdofModel final : public Model {
- public:
-  SdofModel(const LinearModel& m, double dt) : integ_(m, dt) {}
-  std::size_t interfaces() const override { return 1; }
-  void boundary(std::size_t, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
-    integ_.boundary(ag, r_e[0], x, v, a);
-  }
-  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
-    integ_.step(ag0, ag1, r_e[0]);
-    return true;
-  }
-
- private:
-  Integrator integ_;
-};
-
-class GeneralModel final : public Model {
- public:
-  GeneralModel(const ModelFromDefinition& m, double dt) : integ_(m.structure, m.elements, dt, m.options) {}
-  std::size_t interfaces() const override { return integ_interfaces_; }
-  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
-    integ_.boundary(i, ag, r_e, x, v, a);
-  }
-  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
-    return integ_.step(ag0, ag1, r_e) == StepStatus::ok;
-  }
-  std::string failure() const override { return integ_.last_error(); }
-  void set_interfaces(std::size_t n) { integ_interfaces_ = n; }
-
- private:
-  StructuralIntegrator integ_;
-  std::size_t integ_interfaces_ = 0;
-};
-
-// The offline reference (integrator.method cvode, lockstep only).
-class CvodeModel final : public Model {
- public:
-  CvodeModel(const ModelFromDefinition& m, double dt, std::size_t n_interfaces)
-      : integ_(m.structure, m.elements, dt, m.cvode_options), n_(n_interfaces) {}
-  std::size_t interfaces() const override { return n_; }
-  void boundary(std::size_t i, const Vec3& ag, std::span<const Vec6> r_e, Vec6& x, Vec6& v, Vec6& a) override {
-    integ_.boundary(i, ag, r_e, x, v, a);
-  }
-  bool step(const Vec3& ag0, const Vec3& ag1, std::span<const Vec6> r_e) override {
-    try {
-      integ_.step(ag0, ag1, r_e);
-    } catch (const std::exception& e) {  // CVODE's flag, named; offline, so no RT concern
-      failure_ = e.what();
-      return false;
-    }
-    return true;
-  }
-  std::string failure() const override { return failure_; }
-
- private:
-  CvodeReference integ_;
-  std::size_t n_;
-  std::string failure_;
-};
-
 int run(Node& node) {
   const TestDefinition& t = node.test();
   std::vector<GroundMotion> records;
-  double duration = t.duration_s;
-  for (const auto& g : t.ground_motions) {
-    records.push_back(load_ground_motion(g.file, g.scale));
-    // Several components: the test ends with the shortest record.
-    duration = duration > 0.0 ? std::min(duration, records.back().duration()) : records.back().duration();
-  }
-  auto ground = [&](double tk) {
-    Vec3 ag{0.0, 0.0, 0.0};
-    for (std::size_t c = 0; c < records.size(); ++c)
-      ag[static_cast<std::size_t>(t.ground_motions[c].direction)] = records[c].at(tk);
-    return ag;
-  };
-  const auto& s = t.structure;
-  const double dt = 1.0 / t.sim_rate_hz;
-  const auto n_steps = static_cast<std::uint64_t>(std::floor(duration / dt + 1e-9));
-  std::unique_ptr<Model> model;
-  std::vector<int> sites;
-  if (s.type == "sdof") {
-    const LinearModel m = make_sdof(s.stiffness, s.physical_stiffness, s.frequency_hz, s.damping_ratio,
-                                    t.ground_motion.direction);
-    model = std::make_unique<SdofModel>(m, dt);
-    sites = {t.site};
-    node.log(fmt::format("SDOF m = {:.2f} kg, c = {:.2f} N s/m, k_num = {:.1f} N/m", m.M(0, 0), m.C(0, 0), m.K(0, 0)));
-  } else {
-    check_mode_allowed(t, node.mode());
-    const ModelFromDefinition m = model_from_definition(t);
-    if (m.cvode) {
-      model = std::make_unique<CvodeModel>(m, dt, m.sites.size());
-    } else {
-      auto g = std::make_unique<GeneralModel>(m, dt);
-      g->set_interfaces(m.sites.size());
-      model = std::move(g);
-    }
-    sites = m.sites;
-    node.log(m.description);
-  }
+  for (const auto& g : t.ground_motions) records.push_back(load_ground_motion(g.file, g.scale));
+  if (t.structure.type != "sdof") check_mode_allowed(t, node.mode());
+  SubstructureModel model(t, records);
+  const std::vector<int>& sites = model.sites();
+  const double dt = model.dt();
+  const std::uint64_t n_steps = model.last_step();
+  node.log(model.description());
   for (std::size_t c = 0; c < records.size(); ++c) {
     node.log(fmt::format("ground motion {} x {:g} in {}, {} points at {:g} s", records[c].source,
                          t.ground_motions[c].scale, "xyz"[t.ground_motions[c].direction], records[c].accel.size(),
@@ -157,8 +56,9 @@ int run(Node& node) {
   dds::Reader<marths_TestState> state_reader(node.participant(), node.state_topic, qos::state(t.name));
   dds::WaitSet ws(node.participant());
   ws.attach(restoring_reader);
-  // The step's own cost against its budget: one simulation step of wall time
-  // (less in practice: the controller needs the Target within a tick).
+  // The model step's own cost (integration and the next targets) against its
+  // budget: one simulation step of wall time (less in practice: the
+  // controller needs the Target within a tick).
   Histogram step_time;
   std::atomic<std::uint64_t> over_budget{0};
   const auto budget_ns = static_cast<std::int64_t>(1e9 / t.step_rate_hz());
@@ -179,6 +79,7 @@ int run(Node& node) {
     return 2;
   }
 
+  const auto& s = t.structure;
   marths_Target target{};
   target.test_hash = t.hash;
   marths_Restoring rest{};
@@ -189,26 +90,27 @@ int run(Node& node) {
       if (sites[i] == site) return static_cast<long>(i);
     return -1L;
   };
+  std::vector<BoundaryState> boundary(n_if);
   // One Target instance (key: site) per interface, all for the same step.
   auto publish = [&](std::uint64_t k) {
     const double tk = static_cast<double>(k) * dt;
-    const Vec3 ag = ground(tk);
     for (std::size_t i = 0; i < n_if; ++i) {
-      Vec6 x, v, a;
-      model->boundary(i, ag, r_e, x, v, a);
       target.site = sites[i];
       target.step = k;
       target.last_step = n_steps;
       target.t = tk;
-      for (int c = 0; c < 6; ++c) {
-        target.x[c] = x[c];
-        target.v[c] = v[c];
-        target.a[c] = a[c];
+      for (std::size_t c = 0; c < 6; ++c) {
+        target.x[c] = boundary[i].x[c];
+        target.v[c] = boundary[i].v[c];
+        target.a[c] = boundary[i].a[c];
       }
       target.send_time_ns = wall_ns();
       if (target_writer.write(target)) target_stats.samples.fetch_add(1, std::memory_order_relaxed);
     }
   };
+  // A model failure that is no test outcome (a SUNDIALS flag): the service
+  // fails as on any other exception of the node.
+  auto model_failed = [&] { throw std::runtime_error(model.failure()); };
 
   if (node.mode() == Mode::realtime) {
     // Below the controller and plant: they must never wait for numsub.
@@ -217,10 +119,12 @@ int run(Node& node) {
       node.event(marths_SEVERITY_WARNING, "realtime", w);
     }
   }
+  if (model.targets(boundary) != StepCode::ok) model_failed();
   publish(0);
   const auto timeout = static_cast<dds_duration_t>(t.qos.step_timeout_s * 1e9);
   std::uint64_t k = 0;
   int status = 0;
+  StepCode stopped = StepCode::ok;  // the model's code that ended the loop, if any
   // The controller's phase (fault handling): while it holds or ramps to
   // rest, Restoring(k) may be long in coming and that is no fault; it is
   // one when the controller's liveliness lease expires. numsub stops when
@@ -309,25 +213,42 @@ int run(Node& node) {
     }
     if (status != 0) break;
     node.set_progress(k + 1, n_steps + 1);
-    if (k == n_steps) break;
-    const double tk = static_cast<double>(k) * dt;
     const std::int64_t t0 = monotonic_ns();
-    const bool converged = model->step(ground(tk), ground(tk + dt), r_e);
+    const StepCode code = model.step(r_e, boundary);
     const std::int64_t spent = monotonic_ns() - t0;
-    if (!converged) {
-      node.event(marths_SEVERITY_ERROR, "not_converged",
-                 s.integrator.method == "cvode"
-                     ? fmt::format("step {}: CVODE failed: {}", k, model->failure())
-                     : fmt::format("step {} did not converge within {} Newton iterations: {}", k,
-                                   s.integrator.newton_iterations, model->failure()),
-                 k);
-      status = 6;
+    if (code != StepCode::ok) {
+      stopped = code;
       break;
     }
     step_time.add(spent);
     if (spent > budget_ns) over_budget.fetch_add(1, std::memory_order_relaxed);
-    ++k;
+    k = model.step_index();
     publish(k);
+  }
+  // The model's step formats no text: the code it stopped with becomes the
+  // Event here, off the loop.
+  switch (stopped) {
+    case StepCode::ok:
+    case StepCode::end_of_record:
+      break;
+    case StepCode::non_finite_restoring:
+      node.event(marths_SEVERITY_ERROR, "non_finite",
+                 fmt::format("Restoring({}) of site {} has a non-finite value; stopping before integrating it", k,
+                             sites[model.refused_interface()]),
+                 k);
+      status = 5;
+      break;
+    case StepCode::not_converged:
+      node.event(marths_SEVERITY_ERROR, "not_converged",
+                 s.integrator.method == "cvode"
+                     ? fmt::format("step {}: CVODE failed: {}", k, model.failure())
+                     : fmt::format("step {} did not converge within {} Newton iterations: {}", k,
+                                   s.integrator.newton_iterations, model.failure()),
+                 k);
+      status = 6;
+      break;
+    case StepCode::failed:
+      model_failed();
   }
   node.log(fmt::format("integration step: p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} of {} steps over the "
                        "{:.1f} us budget",

@@ -1,15 +1,23 @@
 // The integrators' RT path allocates nothing: step() and boundary() of every
-// method and linear solver, linear and hysteretic, after a warm-up. The C heap
+// method and linear solver, linear and hysteretic, after a warm-up, and the
+// loop's model step (SubstructureModel::step) on top of them. The C heap
 // is interposed (malloc, calloc, realloc, memalign family), not only operator
 // new: SUNDIALS, KLU and Eigen allocate with malloc. Counted on this thread,
 // inside the measured window only.
 #include "services/numsub/integrators.hpp"
+#include "services/numsub/numsub_model.hpp"
 #include "services/numsub/structure_models.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cstddef>
+#include <filesystem>
+#include <fstream>
 #include <string>
+
+#include <unistd.h>
+
+#include "common/config.hpp"
 
 extern "C" {
 void* __libc_malloc(std::size_t);
@@ -130,6 +138,54 @@ TEST(NumsubAlloc, StepAndBoundaryAllocateNothing) {
     const long n = allocations_in_steps(c);
     RecordProperty("allocations " + c.name, std::to_string(n));
     EXPECT_EQ(n, 0) << c.name << ": heap allocations in 500 steps";
+  }
+}
+
+long allocations_in_model_steps(const TestDefinition& t) {
+  std::vector<GroundMotion> records;
+  for (const auto& g : t.ground_motions) records.push_back(load_ground_motion(g.file, g.scale));
+  SubstructureModel model(t, records);
+  std::vector<BoundaryState> out(model.interfaces());
+  std::vector<Vec6> r(model.interfaces(), Vec6{});
+  auto one = [&](int k) {
+    r[0][0] = 100.0 * std::sin(5.0 * k * model.dt());
+    return model.step(r, out);
+  };
+  EXPECT_EQ(model.targets(out), StepCode::ok);
+  for (int k = 0; k < 50; ++k) EXPECT_EQ(one(k), StepCode::ok) << t.structure.type << " warm-up step " << k;
+  t_allocations = 0;
+  t_counting = true;
+  bool ok = true;
+  for (int k = 50; k < 550; ++k) ok = ok && one(k) == StepCode::ok;
+  t_counting = false;
+  EXPECT_TRUE(ok) << t.structure.type;
+  return t_allocations;
+}
+
+TEST(NumsubAlloc, ModelStepAllocatesNothing) {
+  const auto dir = std::filesystem::temp_directory_path() / ("marths_nsa_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string ground = "ground_motion:\n  x: {file: " MARTHS_DATA_DIR "/ground_motions/I-ELC180.AT2, scale: 0.5}\n"
+                             "plant: {model: axis}\n";
+  std::ofstream(dir / "sdof.yaml") << "test: {name: t1}\n" << ground
+                                   << "structure: {type: sdof, frequency: 1 Hz, damping_ratio: 5 %, "
+                                      "stiffness: 19902.6 N/m, physical_stiffness: 19902.6 N/m}\n";
+  std::ofstream(dir / "frame.yaml") << "test: {name: t1}\n" << ground
+                                    << "structure:\n"
+                                       "  type: frame3d\n"
+                                       "  bays: 1\n  bays_y: 1\n  stories: 2\n"
+                                       "  damping: {type: rayleigh, modes: [1, 4], ratio: 5 %}\n"
+                                       "  elements: [{type: bilinear, dofs: [0], k0: 1e6, fy: 1e3, alpha: 0.1}]\n"
+                                       "  integrator: {method: sdirk2, linear_solver: klu, newton_iterations: 5}\n"
+                                       "  interfaces:\n"
+                                       "    - {site: 0, dofs: [24], transformation: [[1], [0], [0], [0], [0], [0]]}\n";
+  const TestDefinition sdof = load_test(dir / "sdof.yaml");
+  const TestDefinition frame = load_test(dir / "frame.yaml");
+  std::filesystem::remove_all(dir);
+  for (const TestDefinition* t : {&sdof, &frame}) {
+    const long n = allocations_in_model_steps(*t);
+    RecordProperty("allocations model step " + t->structure.type, std::to_string(n));
+    EXPECT_EQ(n, 0) << t->structure.type << ": heap allocations in 500 model steps";
   }
 }
 
