@@ -89,9 +89,9 @@ endif()
 
 # The numerical substructure at scale: models, elements, integrators.
 marths_test(test_numsub_structure unit unit/test_numsub_structure.cpp)
-target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model marths_dds)
+target_link_libraries(test_numsub_structure PRIVATE marths_numsub_model)
 marths_test(test_numsub_integrators unit unit/test_numsub_integrators.cpp)
-target_link_libraries(test_numsub_integrators PRIVATE marths_numsub_model marths_dds)
+target_link_libraries(test_numsub_integrators PRIVATE marths_numsub_model)
 if(benchmark_FOUND)
   add_executable(bench_numsub bench/bench_numsub.cpp)
   target_link_libraries(bench_numsub PRIVATE marths_numsub_model benchmark::benchmark)
