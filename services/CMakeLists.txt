@@ -52,10 +52,11 @@ target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_design PUBLIC Eigen3::Eigen marths_core PRIVATE yaml-cpp fmt::fmt)
 marths_warnings(marths_design)
 
-# The controller's blocks (compensator, feedback, baseline): math only. The
-# offline design (marths design) links them too, to check a design.
+# The controller's blocks (compensator, feedback, baseline, and the tick's
+# chain that runs them): math only. The offline design (marths design) links
+# them too, to check a design.
 add_library(marths_controller_model controller/compensator.cpp controller/feedback.cpp
-  controller/baseline_compensator.cpp)
+  controller/baseline_compensator.cpp controller/controller_loop.cpp)
 target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core marths_design PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)

@@ -37,6 +37,9 @@ target_link_libraries(test_metrics PRIVATE marths_dds)
 
 marths_test(test_controller_model unit unit/test_controller_model.cpp)
 target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
+# The controller's tick as a block (targets and scans in, commands out). No DDS linked.
+marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
+target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
 
 marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
 target_link_libraries(test_rt_loop PRIVATE marths_dds)

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -54,6 +55,17 @@ Feedback::Feedback(const design::FeedbackMatrices& m, double control_dt) {
   xi_.assign(static_cast<std::size_t>(n), 0.0);
   xh_.assign(static_cast<std::size_t>(n), 0.0);
   for (int i = 0; i < 6; ++i) limit_[static_cast<std::size_t>(i)] = m.limit[static_cast<std::size_t>(i)];
+}
+
+Feedback::Feedback(Feedback&& o) noexcept
+    : n_(o.n_), nf_(o.nf_), dt_(o.dt_),
+      ad_(std::move(o.ad_)), bd_(std::move(o.bd_)), c_(std::move(o.c_)), m_(std::move(o.m_)),
+      kx_(std::move(o.kx_)), kz_(std::move(o.kz_)),
+      af_(std::move(o.af_)), bf_(std::move(o.bf_)), cf_(std::move(o.cf_)), df_(std::move(o.df_)),
+      xi_(std::move(o.xi_)), xh_(std::move(o.xh_)), xf_(std::move(o.xf_)), xf_next_(std::move(o.xf_next_)),
+      z_(o.z_), limit_(o.limit_), limited_ticks_(o.limited_ticks_.load(std::memory_order_relaxed)) {
+  o.n_ = 0;  // the moved-from block is inactive
+  o.nf_ = 0;
 }
 
 void Feedback::reset() noexcept {

@@ -37,6 +37,10 @@ class Feedback {
   // Throws if the sizes do not agree or dt is not the controller's period
   // (control_dt), naming both.
   Feedback(const design::FeedbackMatrices& m, double control_dt);
+  // Moved into the controller's loop at configure time, before any tick
+  // (the counter is not yet read by another thread).
+  Feedback(Feedback&& o) noexcept;
+  Feedback& operator=(Feedback&&) = delete;
 
   bool active() const noexcept { return n_ > 0; }
   int states() const noexcept { return n_; }
