@@ -37,9 +37,14 @@ target_link_libraries(test_metrics PRIVATE marths_dds)
 
 marths_test(test_controller_model unit unit/test_controller_model.cpp)
 target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
-# The controller's tick as a block (targets and scans in, commands out). No DDS linked.
+# The controller's tick as a block (targets and scans in, commands out), and
+# that it allocates nothing; the plant's step likewise. No DDS linked.
 marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
 target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
+marths_test(test_controller_alloc unit unit/test_controller_alloc.cpp)
+target_link_libraries(test_controller_alloc PRIVATE marths_controller_model marths_lbcb)
+marths_test(test_plant_alloc unit unit/test_plant_alloc.cpp)
+target_link_libraries(test_plant_alloc PRIVATE marths_plant_model)
 
 marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
 target_link_libraries(test_rt_loop PRIVATE marths_dds)

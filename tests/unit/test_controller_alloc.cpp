@@ -1,0 +1,221 @@
+// The controller's tick allocates nothing: read and update through the
+// whole chain (LBCB kinematics, feedforward, LQG feedback with its roll-off,
+// the late-Target slow-down), a hold and a resume, a halt and the ramp to
+// rest, after a warm-up. The C heap is interposed (malloc, calloc, realloc,
+// the memalign family), which operator new goes through too. Counted on this
+// thread, inside the measured window only.
+#include "services/controller/controller_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <memory>
+#include <numbers>
+#include <string>
+
+#include "common/lbcb_geometry.hpp"
+#include "common/lbcb_kinematics.hpp"
+#include "services/marths/design/feedforward.hpp"
+#include "services/marths/design/lqg.hpp"
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+}
+
+namespace {
+thread_local bool t_counting = false;
+thread_local long t_allocations = 0;
+inline void count() {
+  if (t_counting) ++t_allocations;
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t m) {
+  count();
+  return __libc_calloc(n, m);
+}
+void* realloc(void* p, std::size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+void* memalign(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+int posix_memalign(void** out, std::size_t a, std::size_t n) {
+  count();
+  void* p = __libc_memalign(a, n);
+  if (!p) return 12;  // ENOMEM
+  *out = p;
+  return 0;
+}
+}
+
+namespace marths::controller {
+namespace {
+
+constexpr std::uint64_t kHash = 7;
+constexpr double kControlHz = 8192.0, kSimHz = 1024.0;
+
+LoopParams params() {
+  LoopParams p;
+  p.ticks_per_step = 8;
+  p.control_rate_hz = kControlHz;
+  p.sim_rate_hz = kSimHz;
+  p.test_hash = kHash;
+  p.pose_limit = {0.05, 0.05, 0.05, 0.2, 0.2, 0.2};
+  p.stroke_limit = {0.05, 0.05, 0.05, 0.05, 0.05, 0.05};
+  p.velocity_limit = 2.0;
+  p.ramp_hold_s = 0.01;
+  p.ramp_velocity = 0.005;
+  p.ramp_acceleration = 0.05;
+  p.max_held_ticks = 100000;
+  PacerParams pp;
+  pp.dt = 1.0 / kControlHz;
+  pp.ticks_per_step = 8;
+  pp.change_time = 1.0 / kSimHz / 1.833;
+  p.pacer = pp;
+  return p;
+}
+
+Compensator feedforward() {
+  design::Feedforward ff;
+  ff.order = 3;
+  ff.g[0] = design::Matrix6::Identity();
+  ff.g[1] = 1e-3 * design::Matrix6::Identity();
+  ff.g[2] = 1e-6 * design::Matrix6::Identity();
+  ff.g[3] = 1e-9 * design::Matrix6::Identity();
+  Compensator c(ff, 1.0 / kSimHz);
+  c.set_lowpass(100.0);
+  return c;
+}
+
+Feedback feedback() {
+  design::FeedbackMatrices m;
+  m.dt = 1.0 / kControlHz;
+  const Eigen::MatrixXd id = Eigen::MatrixXd::Identity(6, 6);
+  m.ad = 0.9 * id;
+  m.bd = 0.01 * id;
+  m.c = id;
+  m.m = 0.1 * id;
+  m.kx = 0.05 * id;
+  m.kz = 0.5 * id;
+  m.filter = design::output_filter({60.0, 60.0, 60.0, 60.0, 60.0, 60.0}, m.dt);
+  m.limit = {1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3};
+  return Feedback(m, 1.0 / kControlHz);
+}
+
+TargetSample target(std::uint64_t k) {
+  const double w = 2.0 * std::numbers::pi, t = static_cast<double>(k) / kSimHz;
+  TargetSample s;
+  s.target.step = k;
+  for (int i = 0; i < 3; ++i) {
+    const double amplitude = 0.005 * (1.0 + 0.2 * i);
+    s.target.x[i] = amplitude * std::sin(w * t);
+    s.target.v[i] = amplitude * w * std::cos(w * t);
+    s.target.a[i] = -amplitude * w * w * std::sin(w * t);
+  }
+  s.target.x[5] = 0.002 * std::sin(w * t);
+  s.last_step = 1000000;
+  s.t = t;
+  s.test_hash = kHash;
+  return s;
+}
+
+TEST(ControllerAlloc, TheCountSeesAnAllocation) {
+  t_allocations = 0;
+  t_counting = true;
+  std::array<double, 64>* volatile p = new std::array<double, 64>();  // volatile: not elided
+  t_counting = false;
+  delete p;
+  EXPECT_GE(t_allocations, 1);
+}
+
+TEST(ControllerAlloc, TickAllocatesNothing) {
+  const lbcb::Geometry g = lbcb::load_pin_file(std::string(MARTHS_DATA_DIR) + "/lbcb/small_lbcb_pin_positions_in.txt");
+  auto owned = std::make_unique<lbcb::LbcbKinematics>(g, lbcb::string_pots_along_axes(g, 0.5));
+  const lbcb::LbcbKinematics& kin = *owned;
+  ControllerLoop loop(params(), std::move(owned), feedforward(), feedback());
+  ASSERT_TRUE(loop.feedback().active());
+
+  // The plant is where it was commanded, seen through the string pots.
+  Vec6 stroke{}, pose{};
+  std::uint64_t command_tick = 0, scan_tick = 0;
+  bool answer = true;
+  const auto tick = [&]() {
+    DaqScan s;
+    s.tick = ++scan_tick;
+    s.command_tick = command_tick;
+    s.test_hash = kHash;
+    s.stroke = stroke;
+    for (int i = 0; i < 6; ++i) s.force[i] = 1e4 * stroke[i];
+    (void)kin.forward_actuators(stroke, pose);
+    kin.sensor_inverse(pose, s.ext);
+    (void)loop.check_scan(s);
+    TickOutputs out;
+    Status st = loop.read(s, out);
+    if (out.restoring && answer) (void)loop.offer_target(target(out.restoring_step + 1));
+    if (st == Status::next) {
+      loop.commit_targets();
+      st = loop.update(out);
+    }
+    if (out.command) {
+      stroke = out.stroke_cmd;
+      command_tick = out.command_tick;
+    }
+    return st;
+  };
+
+  ASSERT_TRUE(loop.apply(Input::peers_ready).accepted);
+  ASSERT_TRUE(loop.apply(Input::start).accepted);
+  ASSERT_EQ(loop.offer_target(target(0)), Accept::ok);
+  loop.commit_targets();
+  loop.begin();
+  for (int i = 0; i < 2000; ++i) {
+    ASSERT_EQ(tick(), Status::ok) << "warm-up tick " << i << ": " << describe(loop.stop()) << " index "
+                                  << loop.state().halt.index;
+  }
+
+  t_allocations = 0;
+  t_counting = true;
+  bool ok = true;
+  for (int i = 0; i < 4000; ++i) ok = ok && tick() == Status::ok;
+  answer = false;  // a late Target: the slow-down
+  for (int i = 0; i < 400; ++i) ok = ok && tick() == Status::ok;
+  answer = true;
+  (void)loop.offer_target(target(loop.state().k + 1));
+  for (int i = 0; i < 2000; ++i) ok = ok && tick() == Status::ok;
+  ok = ok && loop.control(Input::hold).accepted;
+  for (int i = 0; i < 20000 && !loop.at_rest_on_path(); ++i) ok = ok && tick() == Status::ok;
+  ok = ok && loop.control(Input::resume).accepted;
+  for (int i = 0; i < 4000; ++i) ok = ok && tick() == Status::ok;
+  ok = ok && loop.halt(Stop::peer_lost) == Status::halted;
+  int ramp = 0;
+  while (tick() != Status::at_rest && ++ramp < 200000) {
+  }
+  t_counting = false;
+
+  EXPECT_TRUE(ok);
+  EXPECT_GE(loop.state().pacer->stats().events, 1u);
+  EXPECT_EQ(loop.phase(), Phase::aborted);
+  EXPECT_EQ(stroke, Vec6{});
+  RecordProperty("allocations", std::to_string(t_allocations));
+  EXPECT_EQ(t_allocations, 0) << "heap allocations in the ticks";
+}
+
+}  // namespace
+}  // namespace marths::controller
