@@ -201,7 +201,7 @@ marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
 # LQG/LTR feedback design against scipy, and the controller's Feedback block.
 marths_test(test_lqg unit unit/test_lqg.cpp)
-target_link_libraries(test_lqg PRIVATE marths_design marths_sysid)
+target_link_libraries(test_lqg PRIVATE marths_controller_model marths_sysid)
 # plant.uncertainty.seed: the benchmark's uncertainty, drawn per seed.
 marths_test(test_plant_uncertainty unit unit/test_plant_uncertainty.cpp)
 target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
