@@ -11,6 +11,8 @@ marths_warnings(marths_lbcb)
 add_library(marths_core
   config.cpp
   config_structure.cpp
+  formats/calibration.cpp
+  formats/resolved_test.cpp
   ground_motion.cpp
   metrics.cpp
   rt_loop.cpp

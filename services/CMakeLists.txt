@@ -60,14 +60,15 @@ target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core marths_design PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)
 
-# Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its file.
+# Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its
+# file through common/formats.
 add_library(marths_calibrate marths/calibrate/calibration.cpp)
 target_include_directories(marths_calibrate PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_calibrate PUBLIC marths_plant_model marths_lbcb yaml-cpp PRIVATE Ceres::ceres)
+target_link_libraries(marths_calibrate PUBLIC marths_core marths_plant_model marths_lbcb yaml-cpp PRIVATE Ceres::ceres)
 marths_warnings(marths_calibrate)
 
 add_executable(marths-controller controller/controller_node.cpp)
-target_link_libraries(marths-controller PRIVATE marths_dds marths_controller_model marths_calibrate)
+target_link_libraries(marths-controller PRIVATE marths_dds marths_controller_model)
 marths_warnings(marths-controller)
 
 # ---- recorder --------------------------------------------------------------

@@ -39,7 +39,7 @@
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 #include "common/dds/node.hpp"
-#include "services/marths/calibrate/calibration.hpp"
+#include "common/formats/calibration.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/feedback.hpp"
 #include "services/controller/controller_model.hpp"
@@ -83,7 +83,7 @@ const char* describe(Stop s) {
 std::unique_ptr<kinematics::Kinematics> make_kinematics(const TestDefinition& t) {
   if (t.plant.model == "axis") return std::make_unique<kinematics::AxisKinematics>();
   if (!t.controller.calibration.empty()) {
-    const calibrate::Calibration c = calibrate::load_calibration(t.controller.calibration.string());
+    const formats::Calibration c = formats::load_calibration(t.controller.calibration.string());
     return std::make_unique<lbcb::LbcbKinematics>(c.actuators, c.string_pots);
   }
   const lbcb::Geometry nominal = lbcb::load_pin_file(t.plant.lbcb.pins.string());

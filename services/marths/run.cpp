@@ -28,6 +28,7 @@
 #include "common/dds/qos.hpp"
 #include "common/dds/security.hpp"
 #include "common/dds/topics.hpp"
+#include "common/formats/resolved_test.hpp"
 #include "services/marths/hosts.hpp"
 #include "services/marths/process.hpp"
 #include "services/marths/summary.hpp"
@@ -66,12 +67,7 @@ int run(const RunOptions& o) {
   }
   std::filesystem::create_directories(o.out);
   const std::filesystem::path resolved = std::filesystem::absolute(o.out) / "test.yaml";
-  {
-    std::ofstream f(resolved);
-    f << "# " << t.file.string() << " as run, after --set; hash " << fmt::format("{:016x}", t.hash)
-      << "\n" << t.canonical_yaml << "\n";
-    if (!f) throw std::runtime_error(fmt::format("cannot write {}", resolved.string()));
-  }
+  formats::write_resolved_test(resolved, t);
   // The services load the resolved copy, so they agree on every value.
   const TestDefinition resolved_def = load_test(resolved);
 

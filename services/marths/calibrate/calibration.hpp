@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "common/formats/calibration.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 #include "services/plant/lbcb_plant.hpp"
@@ -32,20 +33,11 @@ namespace marths::calibrate {
 
 using lbcb::Vec6;
 
-struct Calibration {
-  lbcb::Geometry actuators;    // pins for IK (commands), m
-  lbcb::Geometry string_pots;  // anchors/attachments for FK (measurement), m
-};
-
-// YAML, SI (m): {format: marths-lbcb-calibration, version: 1,
-// actuators: {X1: {fixed: [x, y, z], platform: [x, y, z]}, ...}, string_pots: ...}.
-// Written with 17 significant digits (exact round trip). Throws
-// std::runtime_error naming the file (and line where known).
-void save_calibration(const std::string& path, const Calibration& cal);
-// Throws std::runtime_error naming the file and line on a missing file,
-// malformed YAML, missing/extra leg, a vector without three numbers, a
-// non-finite value, or a geometry that fails Geometry::validate.
-Calibration load_calibration(const std::string& path);
+// The file and its struct are common/formats/calibration.hpp (the
+// controller loads it without the fit).
+using formats::Calibration;
+using formats::load_calibration;
+using formats::save_calibration;
 
 // Half ranges of the calibration pattern: ±60 % of Table 1 in translation
 // (x ±30 mm, y, z ±15 mm) and ±7° in rotation.
