@@ -12,6 +12,9 @@ add_library(marths_core
   config.cpp
   config_structure.cpp
   formats/calibration.cpp
+  formats/controller_file.cpp
+  formats/json.cpp
+  formats/model.cpp
   formats/resolved_test.cpp
   ground_motion.cpp
   metrics.cpp
@@ -19,7 +22,7 @@ add_library(marths_core
 )
 add_library(marths::core ALIAS marths_core)
 target_include_directories(marths_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt Threads::Threads)
+target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 marths_warnings(marths_core)
 
 # Excitation signals (multisine, chirp, noise) with FFTW: the excite service

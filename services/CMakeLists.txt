@@ -46,18 +46,18 @@ marths_warnings(marths-plant)
 # ---- controller ------------------------------------------------------------
 # Compensator design (paper 3.3 iv): the feedforward inverse of marths
 # sysid's model and the LQG/LTR feedback; `marths design` writes them.
-add_library(marths_design marths/design/json_io.cpp marths/design/feedforward.cpp marths/design/riccati.cpp
-  marths/design/lqg.cpp)
+add_library(marths_design marths/design/feedforward.cpp marths/design/riccati.cpp marths/design/lqg.cpp)
 target_include_directories(marths_design PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_design PUBLIC Eigen3::Eigen marths_core PRIVATE yaml-cpp fmt::fmt)
 marths_warnings(marths_design)
 
-# The controller's blocks (compensator, feedback, baseline): math only. The
-# offline design (marths design) links them too, to check a design.
+# The controller's blocks (compensator, feedback, baseline): math only. They
+# read marths design's results through common/formats (marths_core), not
+# the design. The offline design (marths design) links them too, to check a design.
 add_library(marths_controller_model controller/compensator.cpp controller/feedback.cpp
   controller/baseline_compensator.cpp)
 target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core marths_design PRIVATE fmt::fmt)
+target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)
 
 # Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its
@@ -100,7 +100,7 @@ add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/s
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
   marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp)
 target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_plant_config marths_sysid
-  marths_controller_model)
+  marths_design marths_controller_model)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   # `marths report` and `marths sysid` also look beside the binary; these are the source tree's copies.
   MARTHS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py"

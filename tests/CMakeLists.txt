@@ -184,7 +184,7 @@ target_link_libraries(test_numsub_alloc PRIVATE marths_numsub_model)
 # Compensator design (feedforward inverse of the identified model) and the
 # controller's Compensator block, math only.
 marths_test(test_design unit unit/test_design.cpp)
-target_link_libraries(test_design PRIVATE marths_design)
+target_link_libraries(test_design PRIVATE marths_design marths_controller_model)
 # Feedforward compensation of the paper example end to end (domain 100).
 foreach(name test_feedforward_paper_example test_bad_settings_are_named)
   marths_py_test(integration/test_compensation.py Compensation.${name} dds 200)
@@ -193,7 +193,7 @@ marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
 # LQG/LTR feedback design against scipy, and the controller's Feedback block.
 marths_test(test_lqg unit unit/test_lqg.cpp)
-target_link_libraries(test_lqg PRIVATE marths_design marths_sysid)
+target_link_libraries(test_lqg PRIVATE marths_design marths_sysid marths_controller_model)
 # plant.uncertainty.seed: the benchmark's uncertainty, drawn per seed.
 marths_test(test_plant_uncertainty unit unit/test_plant_uncertainty.cpp)
 target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
@@ -206,7 +206,7 @@ endforeach()
 set_tests_properties(py.FeedforwardFeedback.test_perturbed_plants PROPERTIES TIMEOUT 900)
 # The classical baseline compensator (extrapolation over the identified delay), math only.
 marths_test(test_baseline_compensator unit unit/test_baseline_compensator.cpp)
-target_link_libraries(test_baseline_compensator PRIVATE marths_design)
+target_link_libraries(test_baseline_compensator PRIVATE marths_design marths_controller_model)
 # The multi-axial case (3D frame, x-y ground motion, six DOF on the box) with
 # feedforward end to end (domain 120).
 marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_dof_under_1_5_pct dds 200)

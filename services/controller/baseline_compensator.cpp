@@ -5,14 +5,13 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
 namespace marths::controller {
 
-std::array<double, 6> equivalent_delays(const design::StateSpace& m, double f_ref_hz) {
+std::array<double, 6> equivalent_delays(const formats::StateSpace& m, double f_ref_hz) {
   if (!(f_ref_hz > 0.0) || !std::isfinite(f_ref_hz))
     throw std::invalid_argument(fmt::format("extrapolation: reference frequency {} Hz must be positive", f_ref_hz));
-  const design::Matrix6c h = design::response(m, f_ref_hz);
+  const formats::Matrix6c h = formats::response(m, f_ref_hz);
   static const char* const dof[6] = {"x", "y", "z", "rx", "ry", "rz"};
   std::array<double, 6> tau{};
   for (int d = 0; d < 6; ++d) {
@@ -28,9 +27,9 @@ std::array<double, 6> equivalent_delays(const design::StateSpace& m, double f_re
   return tau;
 }
 
-design::Feedforward extrapolation_polynomial(const std::array<double, 6>& delay_s, int order) {
+formats::Feedforward extrapolation_polynomial(const std::array<double, 6>& delay_s, int order) {
   if (order < 0 || order > 3) throw std::invalid_argument(fmt::format("extrapolation: order {} not in 0..3", order));
-  design::Feedforward ff;
+  formats::Feedforward ff;
   ff.order = order;
   ff.band_hz = 0.0;
   for (auto& g : ff.g) g.setZero();
@@ -48,24 +47,20 @@ design::Feedforward extrapolation_polynomial(const std::array<double, 6>& delay_
   return ff;
 }
 
-design::Feedforward load_extrapolation(const std::filesystem::path& file, double f_ref_hz) {
-  YAML::Node j;
-  try {
-    j = YAML::LoadFile(file.string());  // JSON is YAML
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(fmt::format("{}: cannot read ({})", file.string(), e.what()));
-  }
+formats::Feedforward load_extrapolation(const std::filesystem::path& file, double f_ref_hz) {
+  const formats::Json j = formats::read_json(file);
   std::filesystem::path model = file;
-  if (!j["A"]) {
-    if (!j["source_model"] || !j["source_model"].IsScalar())
+  if (!j.is_object() || !j.contains("A")) {
+    const formats::Json& source = formats::member(j, "source_model");
+    if (!source.is_string())
       throw std::runtime_error(fmt::format("{}: controller.compensation extrapolation needs marths sysid's model.json "
                                            "(or a marths design file naming it in 'source_model')", file.string()));
-    model = j["source_model"].as<std::string>();
+    model = source.get<std::string>();
     if (!std::filesystem::exists(model))
       throw std::runtime_error(fmt::format("{}: its source_model '{}' does not exist", file.string(), model.string()));
   }
   try {
-    return extrapolation_polynomial(equivalent_delays(design::load_model(model), f_ref_hz));
+    return extrapolation_polynomial(equivalent_delays(formats::load_model(model), f_ref_hz));
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(fmt::format("{}: {}", model.string(), e.what()));
   }

@@ -29,20 +29,21 @@
 #include <array>
 #include <filesystem>
 
-#include "services/marths/design/feedforward.hpp"
+#include "common/formats/controller_file.hpp"
+#include "common/formats/model.hpp"
 
 namespace marths::controller {
 
 // tau_d = -arg H_dd(j 2 pi f_ref) / (2 pi f_ref), s, for d = x y z rx ry rz.
 // Throws if a diagonal entry is zero at f_ref or its lag is not within
 // (0, 0.5 s) (nothing a delay compensator could use).
-std::array<double, 6> equivalent_delays(const design::StateSpace& m, double f_ref_hz = 1.0);
+std::array<double, 6> equivalent_delays(const formats::StateSpace& m, double f_ref_hz = 1.0);
 
 // G0 = I, G_k = diag(tau^k / k!) for k = 1..order (0..3).
-design::Feedforward extrapolation_polynomial(const std::array<double, 6>& delay_s, int order = 3);
+formats::Feedforward extrapolation_polynomial(const std::array<double, 6>& delay_s, int order = 3);
 
 // From controller.model: marths sysid's model.json, or a marths design file
 // (then from the model it names in `source_model`). Throws naming the file.
-design::Feedforward load_extrapolation(const std::filesystem::path& file, double f_ref_hz = 1.0);
+formats::Feedforward load_extrapolation(const std::filesystem::path& file, double f_ref_hz = 1.0);
 
 }  // namespace marths::controller

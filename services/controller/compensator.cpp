@@ -4,12 +4,12 @@
 
 #include <fmt/format.h>
 
+#include "common/formats/controller_file.hpp"
 #include "services/controller/baseline_compensator.hpp"
-#include "services/marths/design/feedforward.hpp"
 
 namespace marths::controller {
 
-Compensator::Compensator(const design::Feedforward& ff, double sim_dt)
+Compensator::Compensator(const formats::Feedforward& ff, double sim_dt)
     : active_(true), order_(ff.order), dt_(sim_dt) {
   if (!(sim_dt > 0.0)) throw std::runtime_error(fmt::format("compensator: step {} s must be positive", sim_dt));
   if (ff.order < 0 || ff.order > 3) throw std::runtime_error(fmt::format("compensator: order {} not in 0..3", ff.order));
@@ -31,7 +31,7 @@ Compensator make_compensator(const std::string& mode, const std::filesystem::pat
   Compensator c;
   if (mode == "feedforward" || mode == "ff+fb") {  // ff+fb: the feedback is services/controller/feedback.hpp
     if (model.empty()) throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model", mode));
-    c = Compensator(design::load_feedforward(model), sim_dt);
+    c = Compensator(formats::read_feedforward(model), sim_dt);
   } else if (mode == "extrapolation") {  // the classical baseline (baseline_compensator.hpp)
     if (model.empty()) throw std::runtime_error("controller.compensation extrapolation needs controller.model");
     c = Compensator(load_extrapolation(model), sim_dt);

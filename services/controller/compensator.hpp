@@ -1,8 +1,9 @@
 // The compensator block of the controller's loop: what x_cmd becomes once
 // the interpolator has formed it from the targets. `none` leaves it;
 // `feedforward` replaces it by G0 x + G1 v + G2 a + G3 j (marths design's
-// inverse of the identified model, services/marths/design/feedforward.hpp) with x,
-// v, a of the target at this tick and j the target's jerk over the step.
+// inverse of the identified model, read from its controller file,
+// common/formats/controller_file.hpp) with x, v, a of the target at this
+// tick and j the target's jerk over the step.
 // Real-time part (apply) noexcept and without allocation; the limits stay
 // where they are, after it (pose and stroke checks: a compensated command
 // past a limit trips the interlock, as any other).
@@ -16,8 +17,8 @@
 
 #include "services/controller/controller_model.hpp"
 
-namespace marths::design {
-struct Feedforward;
+namespace marths::formats {
+struct Feedforward;  // common/formats/controller_file.hpp
 }
 
 namespace marths::controller {
@@ -26,7 +27,7 @@ class Compensator {
  public:
   Compensator() = default;  // none: x_cmd unchanged
   // G[k] row-major, k = 0..order; sim_dt: the step the jerk is differenced over.
-  Compensator(const design::Feedforward& ff, double sim_dt);
+  Compensator(const formats::Feedforward& ff, double sim_dt);
 
   // A first-order low-pass at lowpass_hz (0: off) on the target's a and j
   // before G2 and G3, run at the control tick. Why: numsub's a carries the
@@ -107,8 +108,9 @@ class Compensator {
 };
 
 // From the test definition's controller.compensation and controller.model
-// (marths design's file or marths sysid's model.json). Throws naming the
-// file and what is wrong with it. lowpass_hz: controller.derivative_lowpass.
+// (marths design's file; for extrapolation also marths sysid's model.json).
+// Throws naming the file and what is wrong with it. lowpass_hz:
+// controller.derivative_lowpass.
 Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt,
                              double lowpass_hz = 0.0);
 

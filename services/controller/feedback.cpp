@@ -5,7 +5,8 @@
 
 #include <fmt/format.h>
 
-#include "services/marths/design/lqg.hpp"
+#include "common/formats/controller_file.hpp"
+
 
 namespace marths::controller {
 namespace {
@@ -19,12 +20,12 @@ std::vector<double> row_major(const Eigen::MatrixXd& m) {
 
 }  // namespace
 
-Feedback::Feedback(const design::FeedbackMatrices& m, double control_dt) {
+Feedback::Feedback(const formats::FeedbackGains& m, double control_dt) {
   const Eigen::Index n = m.ad.rows();
   if (n < 1 || m.ad.cols() != n || m.bd.rows() != n || m.bd.cols() != 6 || m.c.rows() != 6 || m.c.cols() != n ||
       m.m.rows() != n || m.m.cols() != 6 || m.kx.rows() != 6 || m.kx.cols() != n || m.kz.rows() != 6 || m.kz.cols() != 6)
     throw std::runtime_error(fmt::format("feedback: matrix sizes do not agree ({} states)", n));
-  // No roll-off: all four empty, or Df = I with no states (load_feedback).
+  // No roll-off: all four empty, or Df = I with no states (read_feedback).
   const Eigen::Index nf = m.filter.af.rows();
   const bool no_filter = nf == 0 && (m.filter.df.size() == 0 || m.filter.df.isIdentity(0.0));
   if (!no_filter && (m.filter.af.cols() != nf || m.filter.bf.rows() != nf || m.filter.bf.cols() != 6 || m.filter.cf.rows() != 6 ||
@@ -140,7 +141,7 @@ void Feedback::update(const Vec6& e, Vec6& u) noexcept {
 Feedback make_feedback(const std::string& mode, const std::filesystem::path& model, double control_dt) {
   if (mode != "ff+fb") return Feedback();
   if (model.empty()) throw std::runtime_error("controller.compensation ff+fb needs controller.model (marths design --weights)");
-  return Feedback(design::load_feedback(model), control_dt);
+  return Feedback(formats::read_feedback(model), control_dt);
 }
 
 }  // namespace marths::controller

@@ -1,6 +1,7 @@
 // The feedback block of the controller's loop (controller.compensation
 // ff+fb): marths design's LQG/LTR compensator on the Cartesian tracking
-// error (services/marths/design/lqg.hpp), run at the control rate.
+// error, read from its controller file (common/formats/controller_file.hpp),
+// run at the control rate.
 //
 // Ports: in  e = r - x_meas, with x_meas the scan of this tick (the answer
 //            to the previous command) and r the target that command was for;
@@ -25,8 +26,8 @@
 
 #include "services/controller/controller_model.hpp"
 
-namespace marths::design {
-struct FeedbackMatrices;
+namespace marths::formats {
+struct FeedbackGains;  // common/formats/controller_file.hpp
 }
 
 namespace marths::controller {
@@ -36,7 +37,7 @@ class Feedback {
   Feedback() = default;  // inactive: u = 0
   // Throws if the sizes do not agree or dt is not the controller's period
   // (control_dt), naming both.
-  Feedback(const design::FeedbackMatrices& m, double control_dt);
+  Feedback(const formats::FeedbackGains& m, double control_dt);
 
   bool active() const noexcept { return n_ > 0; }
   int states() const noexcept { return n_; }

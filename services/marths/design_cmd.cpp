@@ -3,27 +3,16 @@
 #include <cmath>
 
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
+#include "common/formats/controller_file.hpp"
+#include "common/formats/model.hpp"
 #include "services/marths/design/feedforward.hpp"
-#include "services/marths/design/json_io.hpp"
 #include "services/marths/design/lqg.hpp"
 #include "services/marths/sysid/emulator_frf.hpp"
 #include "common/config.hpp"
 
 namespace marths::launcher {
 namespace {
-
-// The control rate the model was identified at (marths sysid writes it in
-// fit.control_rate_hz), else 0.
-double model_control_rate(const std::filesystem::path& model) {
-  try {
-    const YAML::Node j = YAML::LoadFile(model.string());
-    if (j["fit"] && j["fit"]["control_rate_hz"]) return j["fit"]["control_rate_hz"].as<double>();
-  } catch (const YAML::Exception&) {
-  }
-  return 0.0;
-}
 
 std::string db(double v) { return std::isfinite(v) ? fmt::format("{:.1f}", v) : std::string("inf"); }
 
@@ -32,12 +21,13 @@ std::string db(double v) { return std::isfinite(v) ? fmt::format("{:.1f}", v) : 
 int design(const DesignOptions& o) {
   const design::StateSpace m = design::load_model(o.model);
   const design::Feedforward ff = design::design_feedforward(m, o.order, o.band_hz);
-  std::string extra;
+  formats::ControllerFile file = design::controller_file(ff, std::filesystem::absolute(o.model).lexically_normal().string(), m);
+  bool stable_on_emulator = true;
   if (!o.check.empty() && o.weights.empty())
     throw std::runtime_error(fmt::format("--check {}: needs --weights (it checks the feedback)", o.check.string()));
   if (!o.weights.empty()) {
     const design::LqgWeights w = design::load_weights(o.weights);
-    double rate = o.control_rate_hz > 0 ? o.control_rate_hz : model_control_rate(o.model);
+    double rate = o.control_rate_hz > 0 ? o.control_rate_hz : formats::model_control_rate(o.model);
     if (!(rate > 0))
       throw std::runtime_error(fmt::format("{}: no fit.control_rate_hz; give --control-rate", o.model.string()));
     const design::LqgDesign d = design::design_lqg(m, 1.0 / rate, w);
@@ -60,7 +50,7 @@ int design(const DesignOptions& o) {
                "{:.2f} Hz, max sigma(T) {:.3f}; LQR loop max sigma(S) {:.3f}\n",
                g.disk_alpha, db(g.disk_gain_margin_db), g.disk_phase_margin_deg, g.peak_sensitivity,
                g.peak_sensitivity_hz, g.peak_complementary, g.lqr_peak_sensitivity);
-    extra = design::feedback_json(d);
+    design::add_feedback(file, d);
     if (!o.check.empty()) {
       const TestDefinition t = load_test(o.check, o.check_sets);
       if (std::abs(t.control_rate_hz - rate) > 1e-9 * rate)
@@ -81,24 +71,30 @@ int design(const DesignOptions& o) {
                  db(e.phase_margin_deg[5]));
       fmt::print("    disk margin alpha {:.3f} (+-{} dB); max sigma(S) {:.3f} at {:.2f} Hz\n", e.disk_alpha,
                  db(e.disk_gain_margin_db), e.peak_sensitivity, e.peak_sensitivity_hz);
-      auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null"); };
-      auto nums = [&](const design::Array6d& v) {
-        return fmt::format("[{}, {}, {}, {}, {}, {}]", num(v[0]), num(v[1]), num(v[2]), num(v[3]), num(v[4]), num(v[5]));
-      };
-      extra += fmt::format(
-          ",\n  \"emulator_check\": {{\"what\": \"the designed loop closed on the emulator's linearised equations at "
-          "rest (sysid::emulator_tick_model) of {}\", \"max_closed_loop_pole\": {:.12g}, \"max_pole_hz\": {:.6g}, \"least_damping\": {:.6g}, \"least_damped_hz\": {:.6g}, "
-          "\"plant_least_damping\": {:.6g}, \"plant_least_damped_hz\": {:.6g}, "
-          "\"gain_margin_db\": {}, \"phase_margin_deg\": {}, \"disk_alpha\": {}, \"peak_sensitivity\": {}, "
-          "\"peak_sensitivity_hz\": {},\n    \"plant\": {{\"what\": \"x(i+1) = phi x(i) + gamma u(i), y(i) = c x(i), at dt "
-          "(for scripts: the loop on it with numpy)\", \"dt\": {:.17g},\n    \"phi\": {},\n    \"gamma\": {},\n    \"c\": {}}}}}",
-          o.check.string(), pc.max_pole, pc.max_pole_hz, pc.least_damping, pc.least_damped_hz, pc.plant_least_damping,
-          pc.plant_least_damped_hz, nums(e.gain_margin_db), nums(e.phase_margin_deg),
-          num(e.disk_alpha), num(e.peak_sensitivity), num(e.peak_sensitivity_hz), em.dt, design::json_matrix(em.phi),
-          design::json_matrix(em.gamma), design::json_matrix(em.c));
+      stable_on_emulator = pc.max_pole < 1.0;
+      file.emulator_check = {
+          {"what", fmt::format("the designed loop closed on the emulator's linearised equations at rest "
+                               "(sysid::emulator_tick_model) of {}", o.check.string())},
+          {"max_closed_loop_pole", formats::number(pc.max_pole)},
+          {"max_pole_hz", formats::number(pc.max_pole_hz)},
+          {"least_damping", formats::number(pc.least_damping)},
+          {"least_damped_hz", formats::number(pc.least_damped_hz)},
+          {"plant_least_damping", formats::number(pc.plant_least_damping)},
+          {"plant_least_damped_hz", formats::number(pc.plant_least_damped_hz)},
+          {"gain_margin_db", formats::array6(e.gain_margin_db)},
+          {"phase_margin_deg", formats::array6(e.phase_margin_deg)},
+          {"disk_alpha", formats::number(e.disk_alpha)},
+          {"peak_sensitivity", formats::number(e.peak_sensitivity)},
+          {"peak_sensitivity_hz", formats::number(e.peak_sensitivity_hz)},
+          {"plant",
+           {{"what", "x(i+1) = phi x(i) + gamma u(i), y(i) = c x(i), at dt (for scripts: the loop on it with numpy)"},
+            {"dt", formats::number(em.dt)},
+            {"phi", formats::matrix(em.phi)},
+            {"gamma", formats::matrix(em.gamma)},
+            {"c", formats::matrix(em.c)}}}};
     }
   }
-  design::write_controller(o.out, ff, std::filesystem::absolute(o.model).lexically_normal().string(), m, extra);
+  formats::write_controller_file(o.out, file);
   fmt::print("marths design: feedforward of order {} fitted over 0-{:g} Hz from {} ({} states)\n", ff.order, o.band_hz, o.model.string(), m.a.rows());
   fmt::print("  diagonal G0 (DC inverse): {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}\n", ff.g[0](0, 0), ff.g[0](1, 1),
              ff.g[0](2, 2), ff.g[0](3, 3), ff.g[0](4, 4), ff.g[0](5, 5));
@@ -107,6 +103,12 @@ int design(const DesignOptions& o) {
   for (double f : {1.0, 2.0, 5.0, 10.0})
     fmt::print("  max |H G - I| over 0-{:g} Hz: {:.3g}\n", f, design::max_inverse_error(m, ff, f));
   fmt::print("marths design: {}\n", o.out.string());
+  if (!stable_on_emulator) {
+    // The file is written (to look at), but a loop that is not stable on
+    // the emulator must not pass a script's check.
+    fmt::print(stderr, "marths design: the loop is NOT STABLE on the emulator's equations of {}\n", o.check.string());
+    return 1;
+  }
   return 0;
 }
 

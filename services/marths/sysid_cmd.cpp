@@ -16,6 +16,8 @@
 #include <fmt/format.h>
 
 #include "common/config.hpp"
+#include "common/formats/json.hpp"
+#include "common/formats/model.hpp"
 #include "services/marths/run.hpp"
 #include "services/marths/sysid/emulator_frf.hpp"
 #include "common/excitation.hpp"
@@ -31,42 +33,19 @@ using cd = std::complex<double>;
 constexpr const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
 const char* unit_of(int d) { return d < 3 ? "m" : "rad"; }
 
-std::string jnum(double v) { return std::isfinite(v) ? fmt::format("{:.10g}", v) : "null"; }
+using formats::Json;
+using formats::number;
 
-std::string jstr(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      o += fmt::format("\\u{:04x}", static_cast<int>(c));
-      continue;
-    }
-    o += c;
-  }
-  return o + "\"";
-}
-
-template <typename F>
-std::string jarray(std::size_t n, F item) {
-  std::string o = "[";
-  for (std::size_t k = 0; k < n; ++k) o += (k ? ", " : "") + item(k);
-  return o + "]";
-}
-
-std::string jmatrix(const Eigen::MatrixXd& m) {
-  return jarray(static_cast<std::size_t>(m.rows()), [&](std::size_t r) {
-    return jarray(static_cast<std::size_t>(m.cols()),
-                  [&](std::size_t c) { return jnum(m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c))); });
-  });
-}
+Json jmatrix(const Eigen::MatrixXd& m) { return formats::matrix(m); }
 
 // [line][i][j] of the real or imaginary part.
-std::string jcomplex_lines(const std::vector<Eigen::MatrixXcd>& h, bool imag) {
-  return jarray(h.size(), [&](std::size_t l) {
-    const Eigen::MatrixXd part = imag ? Eigen::MatrixXd(h[l].imag()) : Eigen::MatrixXd(h[l].real());
-    return jmatrix(part);
-  });
+Json jcomplex_lines(const std::vector<Eigen::MatrixXcd>& h, bool imag) {
+  Json lines = Json::array();
+  for (const Eigen::MatrixXcd& l : h) lines.push_back(jmatrix(imag ? Eigen::MatrixXd(l.imag()) : Eigen::MatrixXd(l.real())));
+  return lines;
 }
+
+Json jdof() { return Json::array({"x", "y", "z", "rx", "ry", "rz"}); }
 
 struct Records {
   Eigen::MatrixXd u, y;  // N x 6: x_target (the Cartesian command), x_meas
@@ -159,12 +138,6 @@ cd measured_at(const sysid::FrfEstimate& e, int i, int j, double f) {
     }
   }
   return {NAN, NAN};
-}
-
-void write_file(const std::filesystem::path& p, const std::string& text) {
-  std::ofstream f(p);
-  f << text;
-  if (!f) throw std::runtime_error(fmt::format("marths sysid: cannot write {}", p.string()));
 }
 
 std::filesystem::path find_plot_script() {
@@ -300,89 +273,69 @@ int sysid(const SysidOptions& o) {
   // 4. model.json: what the compensator design reads.
   const sysid::StateSpace ss = model.realize();
   {
-    std::string j = "{\n";
-    j += "  \"description\": \"MIMO model of the loading assembly, Cartesian command x_cmd (the controller's input "
-         "before inverse kinematics) to measured Cartesian pose x_meas (string pots, forward kinematics); identified "
-         "by marths sysid\",\n";
-    j += fmt::format("  \"test\": {},\n  \"test_hash\": \"{:016x}\",\n", jstr(t.name), t.hash);
-    j += "  \"form\": \"continuous-time state space: dx/dt = A x + B u, y = C x + D u; time in s\",\n";
-    j += "  \"sampling_note\": \"fitted to data sampled at the simulation rate: u = Target x(k) (the controller "
-         "interpolates it linearly at the control rate and holds each command one control period), y = x_meas(k) "
-         "(the DAQ scan after the command of the step's last tick); the model therefore includes that "
-         "interpolation and hold within the fitted band. A companion-form realisation: balance it before "
-         "Riccati solves\",\n";
-    j += "  \"inputs\": " + jarray(6, [](std::size_t d) {
-      return fmt::format("{{\"name\": \"x_cmd_{}\", \"unit\": \"{}\"}}", kDof[d], unit_of(static_cast<int>(d)));
-    }) + ",\n";
-    j += "  \"outputs\": " + jarray(6, [](std::size_t d) {
-      return fmt::format("{{\"name\": \"x_meas_{}\", \"unit\": \"{}\"}}", kDof[d], unit_of(static_cast<int>(d)));
-    }) + ",\n";
-    j += fmt::format("  \"order_per_output\": {},\n  \"states\": {},\n", fo.order, ss.a.rows());
-    j += "  \"state_description\": \"per output i, an observable canonical block of order_per_output states "
-         "(blocks in output order); y_i is the first state of block i\",\n";
-    j += "  \"A\": " + jmatrix(ss.a) + ",\n  \"B\": " + jmatrix(ss.b) + ",\n  \"C\": " + jmatrix(ss.c) +
-         ",\n  \"D\": " + jmatrix(ss.d) + ",\n";
-    j += "  \"transfer_function\": {\"form\": \"H_ij(s) = N_ij(s) / D_i(s), coefficients in descending powers of s\", "
-         "\"rows\": " +
-         jarray(6, [&](std::size_t i) {
-           const sysid::RowModel& r = model.rows[i];
-           const Eigen::Index n = r.den.size();
-           std::string den = "[1";
-           for (Eigen::Index k = n - 1; k >= 0; --k) den += ", " + jnum(r.den(k));
-           den += "]";
-           const std::string nums = jarray(6, [&](std::size_t jj) {
-             return jarray(static_cast<std::size_t>(n), [&](std::size_t k) {
-               return jnum(r.num(static_cast<Eigen::Index>(jj), n - 1 - static_cast<Eigen::Index>(k)));
-             });
-           });
-           const std::string poles = jarray(static_cast<std::size_t>(r.poles.size()), [&](std::size_t k) {
-             return fmt::format("[{}, {}]", jnum(r.poles(static_cast<Eigen::Index>(k)).real()),
-                                jnum(r.poles(static_cast<Eigen::Index>(k)).imag()));
-           });
-           return fmt::format("\n    {{\"output\": \"x_meas_{}\", \"denominator\": {}, \"numerators\": {}, "
-                              "\"poles\": {}, \"ceres_iterations\": {}, \"cost_initial\": {}, \"cost_final\": {}}}",
-                              kDof[i], den, nums, poles, r.iterations, jnum(r.initial_cost), jnum(r.final_cost));
-         }) +
-         "},\n";
-    j += fmt::format(
-        "  \"fit\": {{\"band_hz\": [{}, {}], \"lines\": {}, \"sample_rate_hz\": {}, \"control_rate_hz\": {}, "
-        "\"segment_samples\": {}, \"averages\": {}, \"weighting\": \"coherence gamma^2/(1-gamma^2) of the output, "
-        "entries scaled by rms_in_j/rms_in_i\", \"excitation_rms\": {},\n"
-        "    \"relative_rms_error\": {},\n    \"max_normalised_error\": {}}}\n",
-        jnum(fo.f_min), jnum(fo.f_max),
-        std::count_if(est.f.begin(), est.f.end(), [&](double f) { return f >= fo.f_min && f <= fo.f_max; }),
-        jnum(fs), jnum(t.control_rate_hz), est.segment, est.averages,
-        jarray(6, [&](std::size_t d) { return jnum(t.sysid.rms[d]); }), jmatrix(rel_err), jmatrix(norm_err));
-    j += "}\n";
-    write_file(o.out / "model.json", j);
+    formats::ModelFile mf;
+    mf.test = t.name;
+    mf.test_hash = t.hash;
+    mf.order_per_output = fo.order;
+    mf.model = ss;
+    for (const sysid::RowModel& r : model.rows) {
+      formats::ModelRow row;
+      const Eigen::Index n = r.den.size();
+      row.denominator.push_back(1.0);
+      for (Eigen::Index k = n - 1; k >= 0; --k) row.denominator.push_back(r.den(k));
+      for (Eigen::Index jj = 0; jj < r.num.rows(); ++jj) {
+        std::vector<double> num;
+        for (Eigen::Index k = n - 1; k >= 0; --k) num.push_back(r.num(jj, k));
+        row.numerators.push_back(num);
+      }
+      for (Eigen::Index k = 0; k < r.poles.size(); ++k) row.poles.push_back(r.poles(k));
+      row.ceres_iterations = r.iterations;
+      row.cost_initial = r.initial_cost;
+      row.cost_final = r.final_cost;
+      mf.rows.push_back(row);
+    }
+    mf.fit.band_low_hz = fo.f_min;
+    mf.fit.band_high_hz = fo.f_max;
+    mf.fit.lines = static_cast<int>(
+        std::count_if(est.f.begin(), est.f.end(), [&](double f) { return f >= fo.f_min && f <= fo.f_max; }));
+    mf.fit.sample_rate_hz = fs;
+    mf.fit.control_rate_hz = t.control_rate_hz;
+    mf.fit.segment_samples = est.segment;
+    mf.fit.averages = est.averages;
+    for (int d = 0; d < 6; ++d) mf.fit.excitation_rms[static_cast<std::size_t>(d)] = t.sysid.rms[d];
+    mf.fit.relative_rms_error = rel_err;
+    mf.fit.max_normalised_error = norm_err;
+    formats::write_model_file(o.out / "model.json", mf);
   }
 
   // 5. frf.json: measured, fitted and (emulator) linearised responses.
   {
-    std::string j = "{\n";
-    j += fmt::format("  \"fs_hz\": {},\n  \"segment\": {},\n  \"overlap\": {},\n  \"averages\": {},\n", jnum(fs),
-                     est.segment, est.overlap, est.averages);
-    j += fmt::format("  \"band_hz\": [{}, {}],\n", jnum(fo.f_min), jnum(fo.f_max));
-    j += "  \"dof\": [\"x\", \"y\", \"z\", \"rx\", \"ry\", \"rz\"],\n";
-    j += "  \"units\": \"H[line][i][j]: output i (x_meas) per input j (x_cmd), SI (m, rad)\",\n";
-    j += "  \"excitation_rms\": " + jarray(6, [&](std::size_t d) { return jnum(t.sysid.rms[d]); }) + ",\n";
-    j += "  \"timeseries\": " + jstr(std::filesystem::absolute(ro.out / "timeseries.csv").string()) + ",\n";
-    j += "  \"f_hz\": " + jarray(f_out.size(), [&](std::size_t l) { return jnum(f_out[l]); }) + ",\n";
-    j += "  \"coherence\": " + jarray(coh_out.size(), [&](std::size_t l) {
-      return jarray(6, [&](std::size_t i) { return jnum(coh_out[l](static_cast<Eigen::Index>(i))); });
-    }) + ",\n";
-    j += "  \"measured\": {\"re\": " + jcomplex_lines(h_out, false) + ",\n    \"im\": " + jcomplex_lines(h_out, true) +
-         "},\n";
-    j += "  \"fitted\": {\"re\": " + jcomplex_lines(h_fit, false) + ",\n    \"im\": " + jcomplex_lines(h_fit, true) +
-         "},\n";
-    if (h_lin.empty()) {
-      j += "  \"emulator_linearised\": null\n";
-    } else {
-      j += "  \"emulator_linearised\": {\"re\": " + jcomplex_lines(h_lin, false) +
-           ",\n    \"im\": " + jcomplex_lines(h_lin, true) + "}\n";
+    Json j;
+    j["fs_hz"] = number(fs);
+    j["segment"] = est.segment;
+    j["overlap"] = est.overlap;
+    j["averages"] = est.averages;
+    j["band_hz"] = Json::array({number(fo.f_min), number(fo.f_max)});
+    j["dof"] = jdof();
+    j["units"] = "H[line][i][j]: output i (x_meas) per input j (x_cmd), SI (m, rad)";
+    Json rms = Json::array();
+    for (int d = 0; d < 6; ++d) rms.push_back(number(t.sysid.rms[d]));
+    j["excitation_rms"] = rms;
+    j["timeseries"] = std::filesystem::absolute(ro.out / "timeseries.csv").string();
+    Json f_hz = Json::array(), coh = Json::array();
+    for (double f : f_out) f_hz.push_back(number(f));
+    for (const Eigen::VectorXd& c : coh_out) {
+      Json row = Json::array();
+      for (Eigen::Index i = 0; i < 6; ++i) row.push_back(number(c(i)));
+      coh.push_back(row);
     }
-    j += "}\n";
-    write_file(o.out / "frf.json", j);
+    j["f_hz"] = f_hz;
+    j["coherence"] = coh;
+    j["measured"] = {{"re", jcomplex_lines(h_out, false)}, {"im", jcomplex_lines(h_out, true)}};
+    j["fitted"] = {{"re", jcomplex_lines(h_fit, false)}, {"im", jcomplex_lines(h_fit, true)}};
+    j["emulator_linearised"] =
+        h_lin.empty() ? Json(nullptr) : Json{{"re", jcomplex_lines(h_lin, false)}, {"im", jcomplex_lines(h_lin, true)}};
+    formats::write_json(o.out / "frf.json", j);
   }
 
   // 6. summary.json.
@@ -390,7 +343,7 @@ int sysid(const SysidOptions& o) {
   const double probe[4] = {1.0, 5.0, 10.0, 20.0};
   std::size_t first = 1;
   while (first < est.f.size() && est.f[first] < fo.f_min) ++first;
-  std::string peaks;
+  Json peaks = Json::array();
   double worst = 0.0;
   std::string worst_at;
   for (int i = 0; i < 6; ++i)
@@ -409,51 +362,48 @@ int sysid(const SysidOptions& o) {
         worst = normalised;
         worst_at = fmt::format("{} from {}", kDof[i], kDof[jj]);
       }
-      peaks += fmt::format("{}\n    {{\"output\": \"{}\", \"input\": \"{}\", \"peak\": {}, \"unit\": \"{}/{}\", "
-                           "\"f_hz\": {}, \"normalised\": {}}}",
-                           peaks.empty() ? "" : ",", kDof[i], kDof[jj], jnum(peak), unit_of(i), unit_of(jj), jnum(at),
-                           jnum(normalised));
+      peaks.push_back({{"output", kDof[i]}, {"input", kDof[jj]}, {"peak", number(peak)},
+                       {"unit", fmt::format("{}/{}", unit_of(i), unit_of(jj))}, {"f_hz", number(at)},
+                       {"normalised", number(normalised)}});
     }
   {
-    std::string j = "{\n";
-    j += fmt::format("  \"test\": {},\n  \"result\": \"identified\",\n", jstr(t.name));
-    j += "  \"dof\": [\"x\", \"y\", \"z\", \"rx\", \"ry\", \"rz\"],\n";
-    j += fmt::format("  \"band_hz\": [{}, {}],\n  \"averages\": {},\n  \"order_per_output\": {},\n", jnum(fo.f_min),
-                     jnum(fo.f_max), est.averages, fo.order);
-    j += "  \"dc_gain\": " + jmatrix(Eigen::MatrixXd(dc.real())) + ",\n";
-    j += "  \"dc_gain_note\": \"the fitted model at 0 Hz, output i per input j, SI\",\n";
-    j += "  \"diagonal\": " + jarray(6, [&](std::size_t d) {
-      const int i = static_cast<int>(d);
-      std::string ph_m, ph_f;
+    Json j;
+    j["test"] = t.name;
+    j["result"] = "identified";
+    j["dof"] = jdof();
+    j["band_hz"] = Json::array({number(fo.f_min), number(fo.f_max)});
+    j["averages"] = est.averages;
+    j["order_per_output"] = fo.order;
+    j["dc_gain"] = jmatrix(Eigen::MatrixXd(dc.real()));
+    j["dc_gain_note"] = "the fitted model at 0 Hz, output i per input j, SI";
+    Json diagonal = Json::array();
+    for (int i = 0; i < 6; ++i) {
+      Json ph_m, ph_f, mag_m;
       for (int q = 0; q < 4; ++q) {
-        ph_m += fmt::format("{}\"{:g}\": {}", q ? ", " : "", probe[q],
-                            jnum(measured_phase(est, i, i, probe[q], first) * 180.0 / std::numbers::pi));
-        ph_f += fmt::format("{}\"{:g}\": {}", q ? ", " : "", probe[q],
-                            jnum(fitted_phase(model, i, i, probe[q]) * 180.0 / std::numbers::pi));
+        const std::string key = fmt::format("{:g}", probe[q]);
+        ph_m[key] = number(measured_phase(est, i, i, probe[q], first) * 180.0 / std::numbers::pi);
+        ph_f[key] = number(fitted_phase(model, i, i, probe[q]) * 180.0 / std::numbers::pi);
+        mag_m[key] = number(std::abs(measured_at(est, i, i, probe[q])));
       }
-      std::string mag_m;
-      for (int q = 0; q < 4; ++q)
-        mag_m += fmt::format("{}\"{:g}\": {}", q ? ", " : "", probe[q], jnum(std::abs(measured_at(est, i, i, probe[q]))));
       const double delay_m = -measured_phase(est, i, i, 1.0, first) / (2.0 * std::numbers::pi) * 1e3;
       const double delay_f = -fitted_phase(model, i, i, 1.0) / (2.0 * std::numbers::pi) * 1e3;
       double min_coh = 1.0;
       for (std::size_t l = 0; l < f_out.size(); ++l)
         if (f_out[l] >= fo.f_min && f_out[l] <= fo.f_max) min_coh = std::min(min_coh, coh_out[l](i));
-      return fmt::format("\n    {{\"dof\": \"{}\", \"dc_gain\": {}, \"magnitude\": {{{}}}, \"phase_deg\": {{{}}}, "
-                         "\"phase_deg_fitted\": {{{}}}, \"equivalent_delay_ms\": {}, \"equivalent_delay_ms_fitted\": {}, "
-                         "\"fit_relative_rms_error\": {}, \"min_coherence_in_band\": {}}}",
-                         kDof[i], jnum(dc(i, i).real()), mag_m, ph_m, ph_f, jnum(delay_m), jnum(delay_f),
-                         jnum(rel_err(i, i)), jnum(min_coh));
-    }) + ",\n";
-    j += "  \"equivalent_delay_note\": \"-phase(1 Hz) / (2 pi 1 Hz) of each diagonal entry\",\n";
-    j += fmt::format("  \"peak_off_diagonal\": [{}],\n", peaks);
-    j += fmt::format("  \"peak_off_diagonal_normalised\": {{\"value\": {}, \"entry\": \"{}\", \"note\": \"max over "
-                     "the band of |H_ij| rms_j / rms_i\"}},\n",
-                     jnum(worst), worst_at);
-    j += fmt::format("  \"fit_max_normalised_error\": {},\n", jnum(norm_err.maxCoeff()));
-    j += fmt::format("  \"files\": {{\"model\": \"model.json\", \"frf\": \"frf.json\", \"run\": \"run\"}}\n");
-    j += "}\n";
-    write_file(o.out / "summary.json", j);
+      diagonal.push_back({{"dof", kDof[i]}, {"dc_gain", number(dc(i, i).real())}, {"magnitude", mag_m},
+                          {"phase_deg", ph_m}, {"phase_deg_fitted", ph_f}, {"equivalent_delay_ms", number(delay_m)},
+                          {"equivalent_delay_ms_fitted", number(delay_f)},
+                          {"fit_relative_rms_error", number(rel_err(i, i))},
+                          {"min_coherence_in_band", number(min_coh)}});
+    }
+    j["diagonal"] = diagonal;
+    j["equivalent_delay_note"] = "-phase(1 Hz) / (2 pi 1 Hz) of each diagonal entry";
+    j["peak_off_diagonal"] = peaks;
+    j["peak_off_diagonal_normalised"] = {
+        {"value", number(worst)}, {"entry", worst_at}, {"note", "max over the band of |H_ij| rms_j / rms_i"}};
+    j["fit_max_normalised_error"] = number(norm_err.maxCoeff());
+    j["files"] = {{"model", "model.json"}, {"frf", "frf.json"}, {"run", "run"}};
+    formats::write_json(o.out / "summary.json", j);
   }
 
   // 7. Print the headline.

@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "services/controller/compensator.hpp"
+#include "services/marths/design/feedforward.hpp"
 
 namespace marths::controller {
 namespace {

@@ -37,36 +37,24 @@
 
 #include <Eigen/Dense>
 
+#include "common/formats/controller_file.hpp"
+#include "common/formats/model.hpp"
+
 namespace marths::design {
 
-using Matrix6 = Eigen::Matrix<double, 6, 6>;
-using Matrix6c = Eigen::Matrix<std::complex<double>, 6, 6>;
-
-// dx/dt = A x + B u, y = C x + D u; six inputs, six outputs, SI.
-struct StateSpace {
-  Eigen::MatrixXd a, b, c, d;
-};
-
-// Reads marths sysid's model.json (its A, B, C, D). Throws with the file
-// and field on anything missing, of the wrong size, non-finite or unstable.
-StateSpace load_model(const std::filesystem::path& file);
-
-// Checks sizes (6 in, 6 out), finiteness and stability (every eigenvalue of
-// A with real part < 0); throws naming `what` and the offending value.
-void check_model(const StateSpace& m, const std::string& what);
-
-// H(j 2 pi f).
-Matrix6c response(const StateSpace& m, double f_hz);
+using formats::Matrix6;
+using formats::Matrix6c;
+// The model file (marths sysid's model.json) and the controller file are
+// common/formats; the types they carry are the design's.
+using formats::StateSpace;
+using formats::check_model;
+using formats::load_model;
+using formats::response;
+using formats::Feedforward;
 
 // H_k, k = 0..n: H(s) = sum_k H_k s^k around s = 0 (H_0 = D - C A^-1 B,
 // H_k = -C A^-(k+1) B).
 std::array<Matrix6, 4> moments(const StateSpace& m);
-
-struct Feedforward {
-  int order = 3;                 // highest derivative used (0..3)
-  double band_hz = 0.0;          // fitted over 0..band_hz (0: the series at s = 0)
-  std::array<Matrix6, 4> g{};    // x_cmd = sum_k g[k] d^k x_target / dt^k
-};
 
 // The series inverse of H to `order` (0..3): H G = I + O(s^(order+1)).
 // Throws if H0 is singular (no DC gain to invert).
@@ -84,11 +72,13 @@ Matrix6c response(const Feedforward& ff, double f_hz);
 // max over 0..f_max (n lines) of the largest |entry| of H G - I.
 double max_inverse_error(const StateSpace& m, const Feedforward& ff, double f_max_hz, int lines = 101);
 
-// The controller file of `marths design` (JSON): the feedforward matrices,
-// where they came from, and how well they invert the model; `extra`: more
-// members (JSON text, e.g. lqg.hpp's feedback_json), or empty.
+// The controller file of `marths design` with its feedforward: the
+// matrices, where they came from, and how well they invert the model
+// (lqg.hpp's add_feedback adds the feedback).
+formats::ControllerFile controller_file(const Feedforward& ff, const std::string& source, const StateSpace& m);
+// controller_file(ff, source, m) written to `file`.
 void write_controller(const std::filesystem::path& file, const Feedforward& ff, const std::string& source,
-                      const StateSpace& m, const std::string& extra = "");
+                      const StateSpace& m);
 
 // A controller file of marths design, or a model.json of marths sysid (then
 // designed here with the default order). Throws naming the file and field.

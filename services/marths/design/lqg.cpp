@@ -8,8 +8,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
-#include "services/marths/design/json_io.hpp"
 #include "services/marths/design/riccati.hpp"
 
 namespace marths::design {
@@ -35,17 +35,9 @@ Eigen::MatrixXcd resolvent(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, C
   return zi_a.partialPivLu().solve(b.cast<Cd>());
 }
 
+// For messages.
 std::string json_array6(const Array6d& v) {
   return fmt::format("[{:.9g}, {:.9g}, {:.9g}, {:.9g}, {:.9g}, {:.9g}]", v[0], v[1], v[2], v[3], v[4], v[5]);
-}
-
-// JSON has no infinity: an infinite margin is null.
-std::string json_num(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null"); }
-
-std::string json_nums(const Array6d& v) {
-  std::string s = "[";
-  for (int i = 0; i < 6; ++i) s += (i ? ", " : "") + json_num(v[static_cast<std::size_t>(i)]);
-  return s + "]";
 }
 
 Array6d read_array6(const YAML::Node& n, const std::string& file, const std::string& key) {
@@ -447,112 +439,66 @@ Margins margins_on(const LqgDesign& d, const Eigen::MatrixXd& pa, const Eigen::M
 
 }  // namespace
 
-std::string feedback_json(const LqgDesign& d) {
-  const LqgWeights& w = d.weights;
-  const Margins& m = d.margins;
-  std::string j;
-  j += "  \"feedback\": {\n";
-  j += "    \"description\": \"LQG/LTR on the Cartesian tracking error e = x_target - x_meas (services/marths/design/lqg.hpp): "
-       "xh = xi + M (e - C xi); v = sat(Kx xh + Kz z); xi' = Ad xh - Bd v; z' = z + dt e (frozen at the limit); "
-       "u = v, or with a roll-off (Af..Df) u = Cf xf + Df v, xf' = Af xf + Bf v; x_cmd = feedforward + u\",\n";
-  j += fmt::format("    \"dt\": {:.17g}, \"control_rate_hz\": {:.17g}, \"states\": {}, \"integrator\": {},\n", d.dt,
-                   1.0 / d.dt, d.ad.rows(), has_integrator(w) ? "true" : "false");
-  j += "    \"weights\": {";
-  j += fmt::format("\"error\": {}, \"integral\": {}, \"command\": {}, \"sensor_noise\": {}, \"input_noise\": {}, "
-                   "\"ltr_q\": {:.9g}, \"limit\": {}, \"rolloff_hz\": {}}},\n",
-                   json_array6(w.error), json_array6(w.integral), json_array6(w.command), json_array6(w.sensor_noise),
-                   json_array6(w.input_noise), w.ltr_q, json_array6(w.limit), json_array6(w.rolloff_hz));
-  j += fmt::format("    \"riccati\": {{\"lqr_iterations\": {}, \"lqr_residual\": {:.3g}, \"kalman_iterations\": {}, "
-                   "\"kalman_residual\": {:.3g}, \"max_closed_loop_pole\": {:.12g}}},\n",
-                   d.lqr_iterations, d.lqr_residual, d.kalman_iterations, d.kalman_residual, d.max_closed_loop_pole);
-  j += "    \"Ad\": " + json_matrix(d.ad) + ",\n";
-  j += "    \"Bd\": " + json_matrix(d.bd) + ",\n";
-  j += "    \"C\": " + json_matrix(d.c) + ",\n";
-  j += "    \"M\": " + json_matrix(d.m) + ",\n";
-  j += "    \"Kx\": " + json_matrix(d.kx) + ",\n";
-  j += "    \"Kz\": " + json_matrix(d.kz) + (d.filter.states() > 0 ? ",\n" : "\n");
-  if (d.filter.states() > 0) {
-    // The roll-off, u = F v; Ad, Bd, C above are the model in series after it.
-    j += fmt::format("    \"filter_states\": {},\n", d.filter.states());
-    j += "    \"Af\": " + json_matrix(d.filter.af) + ",\n";
-    j += "    \"Bf\": " + json_matrix(d.filter.bf) + ",\n";
-    j += "    \"Cf\": " + json_matrix(d.filter.cf) + ",\n";
-    j += "    \"Df\": " + json_matrix(d.filter.df) + "\n";
-  }
-  j += "  },\n";
-  j += "  \"margins\": {\n";
-  j += "    \"what\": \"loop broken at the plant input (the Cartesian command), from a sweep 0.01 Hz to Nyquist; "
-       "per channel: loop at a time, the others closed (l_i = 1/S_ii - 1); disk: balanced MIMO disk margin, all "
-       "inputs at once; null: infinite\",\n";
-  j += fmt::format("    \"gain_margin_db\": {},\n    \"phase_margin_deg\": {},\n    \"crossover_hz\": {},\n",
-                   json_nums(m.gain_margin_db), json_nums(m.phase_margin_deg), json_nums(m.crossover_hz));
-  j += fmt::format("    \"disk_alpha\": {}, \"disk_gain_margin_db\": {}, \"disk_phase_margin_deg\": {},\n",
-                   json_num(m.disk_alpha), json_num(m.disk_gain_margin_db), json_num(m.disk_phase_margin_deg));
-  j += fmt::format("    \"peak_sensitivity\": {}, \"peak_sensitivity_hz\": {}, \"peak_complementary\": {}, "
-                   "\"lqr_peak_sensitivity\": {},\n",
-                   json_num(m.peak_sensitivity), json_num(m.peak_sensitivity_hz), json_num(m.peak_complementary),
-                   json_num(m.lqr_peak_sensitivity));
-  j += fmt::format("    \"sensitivity_1hz\": {}\n", json_nums(m.sensitivity_1hz));
-  j += "  }";
-  return j;
+FeedbackMatrices feedback_gains(const LqgDesign& d) {
+  FeedbackMatrices g;
+  g.dt = d.dt;
+  g.ad = d.ad;
+  g.bd = d.bd;
+  g.c = d.c;
+  g.kx = d.kx;
+  g.kz = d.kz;
+  g.m = d.m;
+  g.filter = d.filter;
+  g.limit = d.weights.limit;
+  return g;
 }
 
-FeedbackMatrices load_feedback(const std::filesystem::path& file) {
-  const YAML::Node j = load_json(file);
-  const std::string f = file.string();
-  const YAML::Node fb = j["feedback"];
-  if (!fb || !fb.IsMap())
-    throw std::runtime_error(fmt::format("{}: no 'feedback' section: design it with marths design --weights (ff+fb)", f));
-  FeedbackMatrices m;
-  try {
-    m.dt = fb["dt"].as<double>();
-  } catch (const YAML::Exception&) {
-    throw std::runtime_error(fmt::format("{}: 'feedback.dt' missing or not a number", f));
-  }
-  if (!(m.dt > 0.0) || !std::isfinite(m.dt)) throw std::runtime_error(fmt::format("{}: 'feedback.dt' = {} must be positive", f, m.dt));
-  m.ad = read_matrix(fb["Ad"], f, "feedback.Ad");
-  m.bd = read_matrix(fb["Bd"], f, "feedback.Bd");
-  m.c = read_matrix(fb["C"], f, "feedback.C");
-  m.m = read_matrix(fb["M"], f, "feedback.M");
-  m.kx = read_matrix(fb["Kx"], f, "feedback.Kx");
-  m.kz = read_matrix(fb["Kz"], f, "feedback.Kz");
-  const Eigen::Index n = m.ad.rows();
-  auto size = [&](const Eigen::MatrixXd& x, Eigen::Index r, Eigen::Index c, const char* name) {
-    if (x.rows() != r || x.cols() != c)
-      throw std::runtime_error(fmt::format("{}: 'feedback.{}' is {}x{}, want {}x{}", f, name, x.rows(), x.cols(), r, c));
-    if (!x.allFinite()) throw std::runtime_error(fmt::format("{}: 'feedback.{}' has non-finite entries", f, name));
-  };
-  size(m.ad, n, n, "Ad");
-  size(m.bd, n, 6, "Bd");
-  size(m.c, 6, n, "C");
-  size(m.m, n, 6, "M");
-  size(m.kx, 6, n, "Kx");
-  size(m.kz, 6, 6, "Kz");
-  if (fb["Af"]) {
-    m.filter.af = read_matrix(fb["Af"], f, "feedback.Af");
-    m.filter.bf = read_matrix(fb["Bf"], f, "feedback.Bf");
-    m.filter.cf = read_matrix(fb["Cf"], f, "feedback.Cf");
-    m.filter.df = read_matrix(fb["Df"], f, "feedback.Df");
-    const Eigen::Index nf = m.filter.af.rows();
-    size(m.filter.af, nf, nf, "Af");
-    size(m.filter.bf, nf, 6, "Bf");
-    size(m.filter.cf, 6, nf, "Cf");
-    size(m.filter.df, 6, 6, "Df");
-  } else {
-    m.filter.af = Eigen::MatrixXd::Zero(0, 0);
-    m.filter.bf = Eigen::MatrixXd::Zero(0, 6);
-    m.filter.cf = Eigen::MatrixXd::Zero(6, 0);
-    m.filter.df = Eigen::MatrixXd::Identity(6, 6);
-  }
-  const YAML::Node w = fb["weights"];
-  if (!w || !w["limit"]) throw std::runtime_error(fmt::format("{}: 'feedback.weights.limit' missing", f));
-  m.limit = read_array6(w["limit"], f, "feedback.weights.limit");
-  for (int i = 0; i < 6; ++i) {
-    if (!(m.limit[static_cast<std::size_t>(i)] > 0.0))
-      throw std::runtime_error(fmt::format("{}: 'feedback.weights.limit'[{}] = {:g} must be positive", f, i,
-                                           m.limit[static_cast<std::size_t>(i)]));
-  }
-  return m;
+void add_feedback(formats::ControllerFile& file, const LqgDesign& d) {
+  using formats::array6;
+  using formats::Json;
+  using formats::number;
+  const LqgWeights& w = d.weights;
+  const Margins& m = d.margins;
+  file.feedback = feedback_gains(d);
+  file.feedback_design = {
+      {"description",
+       "LQG/LTR on the Cartesian tracking error e = x_target - x_meas (services/marths/design/lqg.hpp): xh = xi + M (e "
+       "- C xi); v = sat(Kx xh + Kz z); xi' = Ad xh - Bd v; z' = z + dt e (frozen at the limit); u = v, or with a "
+       "roll-off (Af..Df) u = Cf xf + Df v, xf' = Af xf + Bf v; x_cmd = feedforward + u"},
+      {"control_rate_hz", number(1.0 / d.dt)},
+      {"states", d.ad.rows()},
+      {"integrator", has_integrator(w)},
+      {"weights",
+       {{"error", array6(w.error)},
+        {"integral", array6(w.integral)},
+        {"command", array6(w.command)},
+        {"sensor_noise", array6(w.sensor_noise)},
+        {"input_noise", array6(w.input_noise)},
+        {"ltr_q", number(w.ltr_q)},
+        {"limit", array6(w.limit)},
+        {"rolloff_hz", array6(w.rolloff_hz)}}},
+      {"riccati",
+       {{"lqr_iterations", d.lqr_iterations},
+        {"lqr_residual", number(d.lqr_residual)},
+        {"kalman_iterations", d.kalman_iterations},
+        {"kalman_residual", number(d.kalman_residual)},
+        {"max_closed_loop_pole", number(d.max_closed_loop_pole)}}}};
+  file.margins = {
+      {"what",
+       "loop broken at the plant input (the Cartesian command), from a sweep 0.01 Hz to Nyquist; per channel: loop at "
+       "a time, the others closed (l_i = 1/S_ii - 1); disk: balanced MIMO disk margin, all inputs at once; null: "
+       "infinite"},
+      {"gain_margin_db", array6(m.gain_margin_db)},
+      {"phase_margin_deg", array6(m.phase_margin_deg)},
+      {"crossover_hz", array6(m.crossover_hz)},
+      {"disk_alpha", number(m.disk_alpha)},
+      {"disk_gain_margin_db", number(m.disk_gain_margin_db)},
+      {"disk_phase_margin_deg", number(m.disk_phase_margin_deg)},
+      {"peak_sensitivity", number(m.peak_sensitivity)},
+      {"peak_sensitivity_hz", number(m.peak_sensitivity_hz)},
+      {"peak_complementary", number(m.peak_complementary)},
+      {"lqr_peak_sensitivity", number(m.lqr_peak_sensitivity)},
+      {"sensitivity_1hz", array6(m.sensitivity_1hz)}};
 }
 
 }  // namespace marths::design

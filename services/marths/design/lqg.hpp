@@ -100,10 +100,7 @@ struct Margins {
 
 // The roll-off F of the weights at dt: xf' = af xf + bf v, u = cf xf + df v
 // (two states per DOF with rolloff_hz > 0; a DOF without passes v through).
-struct OutputFilter {
-  Eigen::MatrixXd af, bf, cf, df;
-  Eigen::Index states() const { return af.rows(); }
-};
+using formats::OutputFilter;
 OutputFilter output_filter(const Array6d& rolloff_hz, double dt);
 
 // The plant (ad, bd, c) in series after the filter: states [x; xf], input v.
@@ -158,18 +155,17 @@ struct PlantCheck {
 PlantCheck check_on_plant(const LqgDesign& d, const Eigen::MatrixXd& phi, const Eigen::MatrixXd& gamma,
                           const Eigen::MatrixXd& c, int lines = 2000);
 
-// The `feedback` and `margins` members of the controller file (JSON text,
-// without the enclosing braces), for write_controller's `extra`.
-std::string feedback_json(const LqgDesign& d);
+// What the controller runs of the design (its gains at dt, the roll-off,
+// the limit).
+using FeedbackMatrices = formats::FeedbackGains;
+FeedbackMatrices feedback_gains(const LqgDesign& d);
+
+// The design's feedback and margins into a controller file (controller_file
+// of feedforward.hpp).
+void add_feedback(formats::ControllerFile& file, const LqgDesign& d);
 
 // The feedback of a controller file of marths design. Throws naming the file
 // and field, or if the file has no feedback section.
-struct FeedbackMatrices {
-  double dt = 0;
-  Eigen::MatrixXd ad, bd, c, kx, kz, m;
-  OutputFilter filter;  // empty (0 states) without a roll-off
-  Array6d limit{};
-};
-FeedbackMatrices load_feedback(const std::filesystem::path& file);
+using formats::read_feedback;
 
 }  // namespace marths::design

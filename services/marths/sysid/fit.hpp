@@ -18,6 +18,8 @@
 
 #include <Eigen/Dense>
 
+#include "common/formats/model.hpp"
+
 namespace marths::sysid {
 
 struct FitOptions {
@@ -42,10 +44,9 @@ struct RowModel {
 };
 
 // A continuous state-space realisation x' = A x + B u, y = C x + D u
-// (observable canonical form of each row, rows stacked: n states per output).
-struct StateSpace {
-  Eigen::MatrixXd a, b, c, d;
-};
+// (observable canonical form of each row, rows stacked: n states per
+// output): what model.json carries (common/formats/model.hpp).
+using formats::StateSpace;
 
 struct MimoModel {
   std::vector<RowModel> rows;  // p
