@@ -15,6 +15,7 @@ add_library(marths_core
   formats/controller_file.cpp
   formats/json.cpp
   formats/model.cpp
+  formats/run_summary.cpp
   formats/resolved_test.cpp
   ground_motion.cpp
   metrics.cpp

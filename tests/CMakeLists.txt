@@ -213,3 +213,10 @@ marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
+# The file formats (common/formats): written and read back to the bit,
+# malformed files named.
+marths_test(test_formats unit unit/test_formats.cpp)
+target_link_libraries(test_formats PRIVATE marths_core)
+# marths design --check: its exit code (the command's code, without DDS).
+marths_test(test_design_check unit unit/test_design_check.cpp ${PROJECT_SOURCE_DIR}/services/marths/design_cmd.cpp)
+target_link_libraries(test_design_check PRIVATE marths_design marths_sysid marths_plant_config)

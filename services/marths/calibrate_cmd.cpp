@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/config.hpp"
+#include "common/formats/json.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 #include "services/marths/calibrate/calibration.hpp"
@@ -19,11 +20,11 @@ namespace {
 constexpr double kCommandT = 0.25e-3, kCommandR = 0.05 * M_PI / 180.0;
 constexpr double kMeasureT = 0.2e-3, kMeasureR = 0.03 * M_PI / 180.0;
 
-std::string stats_json(const calibrate::ErrorStats& e) {
-  return fmt::format("{{\"max_translation_mm\": {:.5f}, \"rms_translation_mm\": {:.5f}, "
-                     "\"max_rotation_deg\": {:.5f}, \"rms_rotation_deg\": {:.5f}}}",
-                     e.max_translation * 1e3, e.rms_translation * 1e3, e.max_rotation * 180.0 / M_PI,
-                     e.rms_rotation * 180.0 / M_PI);
+formats::Json stats_json(const calibrate::ErrorStats& e) {
+  return {{"max_translation_mm", formats::number(e.max_translation * 1e3)},
+          {"rms_translation_mm", formats::number(e.rms_translation * 1e3)},
+          {"max_rotation_deg", formats::number(e.max_rotation * 180.0 / M_PI)},
+          {"rms_rotation_deg", formats::number(e.rms_rotation * 180.0 / M_PI)}};
 }
 
 void print_row(const char* what, const calibrate::Evaluation& e) {
@@ -70,17 +71,23 @@ int calibrate(const CalibrateOptions& o) {
   const bool ok = after.command.max_translation < kCommandT && after.command.max_rotation < kCommandR &&
                   after.measurement.max_translation < kMeasureT && after.measurement.max_rotation < kMeasureR &&
                   after.measurement.count > 0 && after.forward_failures == 0;
-  std::ofstream j(o.out / "summary.json");
-  j << fmt::format(
-      "{{\n  \"test\": \"{}\",\n  \"calibration\": \"{}\",\n  \"fit_poses\": {},\n  \"validation_poses\": {},\n"
-      "  \"before\": {{\"command\": {}, \"measurement\": {}}},\n"
-      "  \"after\": {{\"command\": {}, \"measurement\": {}, \"forward_failures\": {}}},\n"
-      "  \"fit\": {{\"string_pots_rms_residual_mm\": {:.5f}, \"actuators_rms_residual_mm\": {:.5f}}},\n"
-      "  \"bounds\": {{\"command_mm\": 0.25, \"command_deg\": 0.05, \"measurement_mm\": 0.2, \"measurement_deg\": 0.03}},\n"
-      "  \"within_bounds\": {}\n}}\n",
-      t.name, file.string(), fit_pattern.size(), val_pattern.size(), stats_json(before.command),
-      stats_json(before.measurement), stats_json(after.command), stats_json(after.measurement),
-      after.forward_failures, pots.rms_residual * 1e3, acts.rms_residual * 1e3, ok ? "true" : "false");
+  formats::Json before_j = {{"command", stats_json(before.command)}, {"measurement", stats_json(before.measurement)}};
+  formats::Json after_j = {{"command", stats_json(after.command)},
+                           {"measurement", stats_json(after.measurement)},
+                           {"forward_failures", after.forward_failures}};
+  formats::write_json(o.out / "summary.json",
+                      {{"test", t.name},
+                       {"calibration", file.string()},
+                       {"fit_poses", fit_pattern.size()},
+                       {"validation_poses", val_pattern.size()},
+                       {"before", before_j},
+                       {"after", after_j},
+                       {"fit",
+                        {{"string_pots_rms_residual_mm", formats::number(pots.rms_residual * 1e3)},
+                         {"actuators_rms_residual_mm", formats::number(acts.rms_residual * 1e3)}}},
+                       {"bounds",
+                        {{"command_mm", 0.25}, {"command_deg", 0.05}, {"measurement_mm", 0.2}, {"measurement_deg", 0.03}}},
+                       {"within_bounds", ok}});
   fmt::print("{}: {} (set controller.calibration: {})\n", ok ? "within the paper's bounds" : "NOT within the bounds",
              (o.out / "summary.json").string(), file.string());
   return ok ? 0 : 1;

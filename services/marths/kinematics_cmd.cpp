@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "common/formats/json.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 
@@ -39,8 +40,11 @@ int kinematics(const KinematicsOptions& o) {
     kin.inverse(o.values, strokes);
     kin.sensor_inverse(o.values, readings);
     if (o.json) {
-      fmt::print("{{\"pins\": \"{}\", \"pose\": [{}], \"strokes\": [{}], \"string_pots\": [{}]}}\n", pins,
-                 list(o.values), list(strokes), list(readings));
+      const formats::Json j = {{"pins", pins},
+                               {"pose", formats::array6(o.values)},
+                               {"strokes", formats::array6(strokes)},
+                               {"string_pots", formats::array6(readings)}};
+      fmt::print("{}\n", j.dump());
     } else {
       fmt::print("pose (m, rad): {}\n", list(o.values));
       for (int i = 0; i < 6; ++i) {
@@ -62,8 +66,13 @@ int kinematics(const KinematicsOptions& o) {
   double residual = 0.0;
   for (int i = 0; i < 6; ++i) residual = std::max(residual, std::abs(check[i] - o.values[i]));
   if (o.json) {
-    fmt::print("{{\"pins\": \"{}\", \"sensors\": \"{}\", \"readings\": [{}], \"pose\": [{}], \"residual_m\": {:.3g}}}\n",
-               pins, o.sensors, list(o.values), list(pose), residual);
+    // Doubles as nlohmann writes them: the shortest form that reads back exactly.
+    const formats::Json j = {{"pins", pins},
+                             {"sensors", o.sensors},
+                             {"readings", formats::array6(o.values)},
+                             {"pose", formats::array6(pose)},
+                             {"residual_m", formats::number(residual)}};
+    fmt::print("{}\n", j.dump());
   } else {
     fmt::print("{} (m): {}\n", o.sensors, list(o.values));
     for (int i = 0; i < 6; ++i) fmt::print("  {:<2} {:+.9f} {}\n", kDof[i], pose[i], i < 3 ? "m" : "rad");

@@ -8,33 +8,13 @@
 #include <fmt/format.h>
 
 #include "common/dds/topics.hpp"
+#include "common/formats/run_summary.hpp"
 #include "common/metrics.hpp"
 
 namespace marths::launcher {
 namespace {
 
 const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) out += fmt::format("\\u{:04x}", c);
-        else out += c;
-    }
-  }
-  return out + "\"";
-}
-
-std::string json_number(const std::optional<double>& v) {
-  if (!v || !std::isfinite(*v)) return "null";
-  return fmt::format("{:.6g}", *v);
-}
 
 double us(std::int64_t ns) { return static_cast<double>(ns) / 1e3; }
 
@@ -183,7 +163,8 @@ void write_timeseries(const Record& rec, const std::filesystem::path& file) {
   f << '\n';
   for (const StepRow& r : rec.rows()) {
     if (!r.has_target || !r.has_restoring) break;
-    f << fmt::format("{:.6f}", r.t);
+    // Full precision: the step (1/1024 s = 976.5625 us) is not a whole number of microseconds.
+    f << fmt::format("{}", r.t);
     for (double v : r.x_target) f << fmt::format(",{:.9g}", v);
     for (double v : r.x_meas) f << fmt::format(",{:.9g}", v);
     for (double v : r.r_meas) f << fmt::format(",{:.9g}", v);
@@ -192,151 +173,101 @@ void write_timeseries(const Record& rec, const std::filesystem::path& file) {
 }
 
 void write_summary_json(const Summary& s, const SummaryInput& in, const std::filesystem::path& file) {
+  using formats::Json;
   const TestDefinition& t = *in.test;
-  std::string j = "{\n";
-  auto kv = [&](const std::string& k, const std::string& v, bool comma = true) {
-    j += fmt::format("  {}: {}{}\n", json_string(k), v, comma ? "," : "");
+  formats::RunSummary r;
+  r.test = t.name;
+  r.definition = t.file.string();
+  r.test_hash = t.hash;
+  r.mode = to_string(in.mode);
+  r.completed = in.failure.empty() && s.steps_completed == s.steps_planned && s.steps_planned > 0;
+  if (!in.failure.empty()) r.failure = in.failure;
+  r.sim_rate_hz = t.sim_rate_hz;
+  r.control_rate_hz = t.control_rate_hz;
+  r.steps_planned = s.steps_planned;
+  r.steps_completed = s.steps_completed;
+  r.simulated_time_s = static_cast<double>(s.steps_completed) / t.sim_rate_hz;
+  r.wall_time_s = in.wall_s;
+  if (in.wall_s > 0) r.real_time_factor = r.simulated_time_s / in.wall_s;
+  r.ground_motion = {t.ground_motion.file.string(), t.ground_motion.scale, kDof[t.ground_motion.direction]};
+  r.excited_dof = kDof[s.excited_dof];
+  auto finite = [](const std::optional<double>& v) -> std::optional<double> {
+    return v && std::isfinite(*v) ? v : std::nullopt;
   };
-  const bool completed = in.failure.empty() && s.steps_completed == s.steps_planned && s.steps_planned > 0;
-  kv("test", json_string(t.name));
-  kv("definition", json_string(t.file.string()));
-  kv("test_hash", json_string(fmt::format("{:016x}", t.hash)));
-  kv("mode", json_string(to_string(in.mode)));
-  kv("result", json_string(completed ? "completed" : "failed"));
-  kv("failure", in.failure.empty() ? "null" : json_string(in.failure));
-  kv("sim_rate_hz", fmt::format("{:g}", t.sim_rate_hz));
-  kv("control_rate_hz", fmt::format("{:g}", t.control_rate_hz));
-  kv("steps_planned", std::to_string(s.steps_planned));
-  kv("steps_completed", std::to_string(s.steps_completed));
-  const double sim_s = static_cast<double>(s.steps_completed) / t.sim_rate_hz;
-  kv("simulated_time_s", fmt::format("{:.6g}", sim_s));
-  kv("wall_time_s", fmt::format("{:.6g}", in.wall_s));
-  kv("real_time_factor", in.wall_s > 0 ? fmt::format("{:.4g}", sim_s / in.wall_s) : "null");
-  kv("ground_motion", fmt::format("{{\"file\": {}, \"scale\": {:g}, \"direction\": \"{}\"}}",
-                                  json_string(t.ground_motion.file.string()), t.ground_motion.scale,
-                                  kDof[t.ground_motion.direction]));
-  kv("excited_dof", json_string(kDof[s.excited_dof]));
-  kv("rms_error_pct", json_number(s.rms_error_pct[s.excited_dof]));
-  kv("peak_error_pct", json_number(s.peak_error_pct[s.excited_dof]));
-  kv("j1_delay_ms", json_number(s.delay_ms[s.excited_dof]));
+  for (std::size_t d = 0; d < 6; ++d)
+    r.per_dof[d] = {finite(s.rms_error_pct[d]), finite(s.peak_error_pct[d]), finite(s.delay_ms[d])};
   if (const auto sd = slow_down_of(in)) {
-    kv("slow_down", fmt::format("{{\"events\": {}, \"stretch_s\": {:.6g}, \"stopped_s\": {:.6g}, \"min_rate\": {:.6g}, "
-                                "\"hard_clips\": {}}}",
-                                sd->events, sd->stretch_s, sd->stopped_s, sd->min_rate, sd->clips));
-  } else {
-    kv("slow_down", "null");  // lockstep, or never slowed
-  }
-  {
-    std::string per = "{";
-    for (int d = 0; d < 6; ++d) {
-      per += fmt::format("{}\"{}\": {{\"rms_error_pct\": {}, \"peak_error_pct\": {}, \"j1_delay_ms\": {}}}",
-                         d ? ", " : "", kDof[d], json_number(s.rms_error_pct[d]),
-                         json_number(s.peak_error_pct[d]), json_number(s.delay_ms[d]));
-    }
-    kv("per_dof", per + "}");
-  }
+    r.slow_down = {{"events", sd->events}, {"stretch_s", sd->stretch_s}, {"stopped_s", sd->stopped_s},
+                   {"min_rate", sd->min_rate}, {"hard_clips", sd->clips}};
+  }  // else null: lockstep, or never slowed
   const auto totals = topic_totals(in);
-  {
-    std::string dm = "{", sl = "{", gaps = "{";
-    bool first = true;
-    for (const auto& [topic, tt] : totals) {
-      const std::string sep = first ? "" : ", ";
-      first = false;
-      dm += fmt::format("{}\"{}\": {{\"offered\": {}, \"requested\": {}}}", sep, topic, tt.offered_missed,
-                        tt.requested_missed);
-      // Offered side: written but never taken by the reader; requested side:
-      // what DDS itself reports lost at the reader.
-      const std::uint64_t unseen = tt.written > tt.taken ? tt.written - tt.taken : 0;
-      sl += fmt::format("{}\"{}\": {{\"offered\": {}, \"requested\": {}, \"samples_written\": {}, "
-                        "\"samples_taken\": {}, \"rejected\": {}}}",
-                        sep, topic, tt.has_reader && tt.has_writer ? std::to_string(unseen) : "null", tt.lost,
-                        tt.written, tt.taken, tt.rejected);
-      gaps += fmt::format("{}\"{}\": {}", sep, topic, tt.gaps);
-    }
-    kv("deadline_missed", dm + "}");
-    kv("samples_lost", sl + "}");
-    kv("index_gaps", gaps + "}");
+  r.deadline_missed = Json::object();
+  r.samples_lost = Json::object();
+  r.index_gaps = Json::object();
+  for (const auto& [topic, tt] : totals) {
+    r.deadline_missed[topic] = {{"offered", tt.offered_missed}, {"requested", tt.requested_missed}};
+    // Offered side: written but never taken by the reader; requested side:
+    // what DDS itself reports lost at the reader.
+    const std::uint64_t unseen = tt.written > tt.taken ? tt.written - tt.taken : 0;
+    r.samples_lost[topic] = {{"offered", tt.has_reader && tt.has_writer ? Json(unseen) : Json(nullptr)},
+                             {"requested", tt.lost},
+                             {"samples_written", tt.written},
+                             {"samples_taken", tt.taken},
+                             {"rejected", tt.rejected}};
+    r.index_gaps[topic] = tt.gaps;
   }
-  {
-    std::string lat = "{";
-    bool first = true;
-    for (const auto& [name, st] : in.status) {
-      for (std::uint32_t i = 0; i < st.n_endpoints && i < 8; ++i) {
-        const marths_EndpointCounters& c = st.endpoints[i];
-        if (c.is_writer || c.latency_max_ns == 0) continue;
-        // At the controller, DaqSample (command out -> scan in) and Target
-        // (Restoring out -> next Target in) are round trips on one clock.
-        // Others are one way: meaningful on one host or with synchronised clocks.
-        const std::string key = topic_key(c.topic);
-        const bool round_trip = std::string(name) == "controller" && (key == "DaqSample" || key == "Target");
-        lat += fmt::format("{}\"{}/{}\": {{\"kind\": \"{}\", \"p50_us\": {:.1f}, \"p99_us\": {:.1f}, \"max_us\": {:.1f}}}",
-                           first ? "" : ", ", name, key, round_trip ? "round_trip" : "one_way",
-                           static_cast<double>(c.latency_p50_ns) / 1e3, static_cast<double>(c.latency_p99_ns) / 1e3,
-                           static_cast<double>(c.latency_max_ns) / 1e3);
-        first = false;
-      }
+  r.latency = Json::object();
+  for (const auto& [name, st] : in.status) {
+    for (std::uint32_t i = 0; i < st.n_endpoints && i < 8; ++i) {
+      const marths_EndpointCounters& c = st.endpoints[i];
+      if (c.is_writer || c.latency_max_ns == 0) continue;
+      // At the controller, DaqSample (command out -> scan in) and Target
+      // (Restoring out -> next Target in) are round trips on one clock.
+      // Others are one way: meaningful on one host or with synchronised clocks.
+      const std::string key = topic_key(c.topic);
+      const bool round_trip = std::string(name) == "controller" && (key == "DaqSample" || key == "Target");
+      r.latency[fmt::format("{}/{}", name, key)] = {{"kind", round_trip ? "round_trip" : "one_way"},
+                                                    {"p50_us", us(c.latency_p50_ns)},
+                                                    {"p99_us", us(c.latency_p99_ns)},
+                                                    {"max_us", us(c.latency_max_ns)}};
     }
-    kv("latency", lat + "}");
   }
-  {
-    std::string loops = "{";
-    bool first = true;
-    for (const auto& [name, st] : in.status) {
-      if (st.loop.cycles == 0) continue;
-      const marths_LoopStats& l = st.loop;
-      loops += fmt::format(
-          "{}\"{}\": {{\"cycles\": {}, \"overruns\": {}, \"period_us\": {{\"min\": {:.1f}, \"p50\": {:.1f}, "
-          "\"p99\": {:.1f}, \"max\": {:.1f}}}, \"exec_us\": {{\"p50\": {:.1f}, \"p99\": {:.1f}, \"max\": {:.1f}}}, "
-          "\"wake_late_us\": {{\"p99\": {:.1f}, \"max\": {:.1f}}}}}",
-          first ? "" : ", ", name, l.cycles, l.overruns, us(l.period_min_ns), us(l.period_p50_ns),
-          us(l.period_p99_ns), us(l.period_max_ns), us(l.exec_p50_ns), us(l.exec_p99_ns), us(l.exec_max_ns),
-          us(l.wake_late_p99_ns), us(l.wake_late_max_ns));
-      first = false;
-    }
-    kv("loops", loops + "}");
+  r.loops = Json::object();
+  for (const auto& [name, st] : in.status) {
+    if (st.loop.cycles == 0) continue;
+    const marths_LoopStats& l = st.loop;
+    r.loops[name] = {{"cycles", l.cycles},
+                     {"overruns", l.overruns},
+                     {"period_us",
+                      {{"min", us(l.period_min_ns)}, {"p50", us(l.period_p50_ns)}, {"p99", us(l.period_p99_ns)},
+                       {"max", us(l.period_max_ns)}}},
+                     {"exec_us", {{"p50", us(l.exec_p50_ns)}, {"p99", us(l.exec_p99_ns)}, {"max", us(l.exec_max_ns)}}},
+                     {"wake_late_us", {{"p99", us(l.wake_late_p99_ns)}, {"max", us(l.wake_late_max_ns)}}}};
   }
-  {
-    std::string sv = "{";
-    bool first = true;
-    for (const auto& [name, code] : in.exit_codes) {
-      auto it = in.status.find(name);
-      sv += fmt::format("{}\"{}\": {{\"exit_code\": {}, \"state\": {}, \"host\": {}, \"pid\": {}}}", first ? "" : ", ",
-                        name, code, it != in.status.end() ? json_string(state_name(it->second.state)) : "null",
-                        it != in.status.end() ? json_string(it->second.host) : "null",
-                        it != in.status.end() ? std::to_string(it->second.pid) : "null");
-      first = false;
-    }
-    kv("services", sv + "}");
+  r.services = Json::object();
+  for (const auto& [name, code] : in.exit_codes) {
+    auto it = in.status.find(name);
+    const bool seen = it != in.status.end();
+    r.services[name] = {{"exit_code", code},
+                        {"state", seen ? Json(state_name(it->second.state)) : Json(nullptr)},
+                        {"host", seen ? Json(std::string(it->second.host)) : Json(nullptr)},
+                        {"pid", seen ? Json(it->second.pid) : Json(nullptr)}};
   }
   if (!in.record_file.empty()) {
     auto code = in.exit_codes.find("recorder");
-    std::string topics = "{";
-    bool first = true;
-    for (const auto& [topic, c] : record_counts(in)) {
-      topics += fmt::format("{}\"{}\": {{\"recorded\": {}, \"published\": {}}}", first ? "" : ", ", topic, c.recorded,
-                            c.published ? std::to_string(*c.published) : "null");
-      first = false;
-    }
-    kv("recorder", fmt::format("{{\"file\": {}, \"exit_code\": {}, \"topics\": {}}}}}", json_string(in.record_file),
-                               code != in.exit_codes.end() ? std::to_string(code->second) : "null", topics));
-  } else {
-    kv("recorder", "null");
+    Json topics = Json::object();
+    for (const auto& [topic, c] : record_counts(in))
+      topics[topic] = {{"recorded", c.recorded}, {"published", c.published ? Json(*c.published) : Json(nullptr)}};
+    r.recorder = {{"file", in.record_file},
+                  {"exit_code", code != in.exit_codes.end() ? Json(code->second) : Json(nullptr)},
+                  {"topics", topics}};
   }
-  {
-    static const char* sev[] = {"info", "warning", "error", "fatal"};
-    std::string ev = "[";
-    for (std::size_t i = 0; i < in.events.size(); ++i) {
-      const marths_Event& e = in.events[i];
-      ev += fmt::format("{}\n    {{\"source\": {}, \"severity\": \"{}\", \"code\": {}, \"step\": {}, \"message\": {}}}",
-                        i ? "," : "", json_string(e.source), sev[e.severity], json_string(e.code), e.step,
-                        json_string(e.message));
-    }
-    kv("events", ev + (in.events.empty() ? "]" : "\n  ]"), false);
-  }
-  j += "}\n";
-  std::ofstream f(file);
-  f << j;
-  if (!f) throw std::runtime_error(fmt::format("cannot write {}", file.string()));
+  static const char* sev[] = {"info", "warning", "error", "fatal"};
+  r.events = Json::array();
+  for (const marths_Event& e : in.events)
+    r.events.push_back({{"source", std::string(e.source)}, {"severity", sev[e.severity]},
+                        {"code", std::string(e.code)}, {"step", e.step}, {"message", std::string(e.message)}});
+  formats::write_run_summary(file, r);
 }
 
 void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) {
