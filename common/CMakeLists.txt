@@ -11,6 +11,12 @@ marths_warnings(marths_lbcb)
 add_library(marths_core
   config.cpp
   config_structure.cpp
+  formats/calibration.cpp
+  formats/controller_file.cpp
+  formats/json.cpp
+  formats/model.cpp
+  formats/run_summary.cpp
+  formats/resolved_test.cpp
   ground_motion.cpp
   metrics.cpp
   mode.cpp
@@ -18,7 +24,7 @@ add_library(marths_core
 )
 add_library(marths::core ALIAS marths_core)
 target_include_directories(marths_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt Threads::Threads)
+target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 marths_warnings(marths_core)
 
 # Excitation signals (multisine, chirp, noise) with FFTW: the excite service

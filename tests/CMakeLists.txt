@@ -42,7 +42,7 @@ target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
 target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
 marths_test(test_controller_alloc unit unit/test_controller_alloc.cpp)
-target_link_libraries(test_controller_alloc PRIVATE marths_controller_model marths_lbcb)
+target_link_libraries(test_controller_alloc PRIVATE marths_controller_model marths_design marths_lbcb)
 marths_test(test_plant_alloc unit unit/test_plant_alloc.cpp)
 target_link_libraries(test_plant_alloc PRIVATE marths_plant_model)
 
@@ -194,7 +194,7 @@ target_link_libraries(test_numsub_step PRIVATE marths_numsub_model)
 # Compensator design (feedforward inverse of the identified model) and the
 # controller's Compensator block, math only.
 marths_test(test_design unit unit/test_design.cpp)
-target_link_libraries(test_design PRIVATE marths_controller_model)
+target_link_libraries(test_design PRIVATE marths_design marths_controller_model)
 # Feedforward compensation of the paper example end to end (domain 100).
 foreach(name test_feedforward_paper_example test_bad_settings_are_named)
   marths_py_test(integration/test_compensation.py Compensation.${name} dds 200)
@@ -203,7 +203,7 @@ marths_test(test_riccati unit unit/test_riccati.cpp)
 target_link_libraries(test_riccati PRIVATE marths_design)
 # LQG/LTR feedback design against scipy, and the controller's Feedback block.
 marths_test(test_lqg unit unit/test_lqg.cpp)
-target_link_libraries(test_lqg PRIVATE marths_controller_model marths_sysid)
+target_link_libraries(test_lqg PRIVATE marths_design marths_sysid marths_controller_model)
 # plant.uncertainty.seed: the benchmark's uncertainty, drawn per seed.
 marths_test(test_plant_uncertainty unit unit/test_plant_uncertainty.cpp)
 target_link_libraries(test_plant_uncertainty PRIVATE marths_plant_config)
@@ -216,7 +216,7 @@ endforeach()
 set_tests_properties(py.FeedforwardFeedback.test_perturbed_plants PROPERTIES TIMEOUT 900)
 # The classical baseline compensator (extrapolation over the identified delay), math only.
 marths_test(test_baseline_compensator unit unit/test_baseline_compensator.cpp)
-target_link_libraries(test_baseline_compensator PRIVATE marths_controller_model)
+target_link_libraries(test_baseline_compensator PRIVATE marths_design marths_controller_model)
 # The multi-axial case (3D frame, x-y ground motion, six DOF on the box) with
 # feedforward end to end (domain 120).
 marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_dof_under_1_5_pct dds 200)
@@ -235,3 +235,11 @@ endforeach()
 add_test(NAME layout.check COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py
   ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${pure_files})
 set_tests_properties(layout.check PROPERTIES LABELS unit TIMEOUT 60)
+
+# The file formats (common/formats): written and read back to the bit,
+# malformed files named.
+marths_test(test_formats unit unit/test_formats.cpp)
+target_link_libraries(test_formats PRIVATE marths_core)
+# marths design --check: its exit code (the command's code, without DDS).
+marths_test(test_design_check unit unit/test_design_check.cpp ${PROJECT_SOURCE_DIR}/services/marths/design_cmd.cpp)
+target_link_libraries(test_design_check PRIVATE marths_design marths_sysid marths_plant_config)

@@ -38,7 +38,7 @@
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
 #include "common/dds/node.hpp"
-#include "services/marths/calibrate/calibration.hpp"
+#include "common/formats/calibration.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/controller_loop.hpp"
 #include "services/controller/feedback.hpp"
@@ -57,7 +57,7 @@ static_assert(static_cast<int>(Phase::idle) == marths_PHASE_IDLE && static_cast<
 std::unique_ptr<kinematics::Kinematics> make_kinematics(const TestDefinition& t) {
   if (t.plant.model == "axis") return std::make_unique<kinematics::AxisKinematics>();
   if (!t.controller.calibration.empty()) {
-    const calibrate::Calibration c = calibrate::load_calibration(t.controller.calibration.string());
+    const formats::Calibration c = formats::load_calibration(t.controller.calibration.string());
     return std::make_unique<lbcb::LbcbKinematics>(c.actuators, c.string_pots);
   }
   const lbcb::Geometry nominal = lbcb::load_pin_file(t.plant.lbcb.pins.string());
