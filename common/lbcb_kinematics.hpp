@@ -29,7 +29,7 @@
 
 namespace marths::lbcb {
 
-using Vec6 = kinematics::Vec6;
+using marths::Vec6;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // R = Rx(a)·Ry(b)·Rz(c).

@@ -36,6 +36,7 @@ void write_run_summary(const std::filesystem::path& file, const RunSummary& s) {
   j["definition"] = s.definition;
   j["test_hash"] = fmt::format("{:016x}", s.test_hash);
   j["mode"] = s.mode;
+  j["security"] = s.security;
   j["result"] = s.completed ? "completed" : "failed";
   j["failure"] = s.failure ? Json(*s.failure) : Json(nullptr);
   j["sim_rate_hz"] = number(s.sim_rate_hz);
@@ -89,6 +90,12 @@ RunSummary read_run_summary(const std::filesystem::path& file) {
     throw std::runtime_error(fmt::format("{}: 'test_hash' is not a hexadecimal hash (\"{}\")", f, hash));
   }
   s.mode = read_string(member(j, "mode"), f, "mode");
+  // Older summaries have no "security": they were written without it.
+  if (j.contains("security")) {
+    if (!j["security"].is_boolean())
+      throw std::runtime_error(fmt::format("{}: 'security' = {} is not true or false", f, j["security"].dump()));
+    s.security = j["security"].get<bool>();
+  }
   const std::string result = read_string(member(j, "result"), f, "result");
   if (result != "completed" && result != "failed")
     throw std::runtime_error(fmt::format("{}: 'result' = \"{}\" is not completed or failed", f, result));

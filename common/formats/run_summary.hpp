@@ -32,6 +32,7 @@ struct RunSummary {
   std::string test, definition;
   std::uint64_t test_hash = 0;
   std::string mode;                    // lockstep, realtime
+  bool security = false;               // DDS Security on (authenticated, encrypted, access-controlled)
   bool completed = false;              // "result": completed / failed
   std::optional<std::string> failure;  // null when none
   double sim_rate_hz = 0.0, control_rate_hz = 0.0;

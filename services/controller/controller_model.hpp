@@ -6,10 +6,10 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include "common/vec6.hpp"
 
 namespace marths::controller {
 
-using Vec6 = std::array<double, 6>;
 
 // A boundary target of one simulation step.
 struct StepTarget {

@@ -134,6 +134,18 @@ class Controller {
   ~Controller() { node_.stop_status(); }
 
   int run() {
+    // Which geometry the kinematics runs on: a calibration changes the
+    // result (the paper example: 9.005 % with the small box's calibration,
+    // 8.958 % nominal), so the log says which one was loaded.
+    if (t_.plant.model == "axis") {
+      node_.log("kinematics: one actuator per DOF (plant.model axis)");
+    } else if (!t_.controller.calibration.empty()) {
+      node_.log(fmt::format("kinematics: the calibrated geometry of {} (controller.calibration)",
+                            t_.controller.calibration.string()));
+    } else {
+      node_.log(fmt::format("kinematics: the nominal geometry of {} (no controller.calibration)",
+                            t_.plant.lbcb.pins.string()));
+    }
     node_.set_status_hook([this] { on_status(); });
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");

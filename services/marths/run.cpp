@@ -422,6 +422,7 @@ int run(const RunOptions& o) {
   SummaryInput in;
   in.test = &resolved_def;
   in.mode = mode;
+  in.security = !security_dir.empty();
   in.wall_s = wall_s;
   in.failure = failure;
   for (const Child& c : children) in.exit_codes[c.service] = c.exit_code;

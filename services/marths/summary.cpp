@@ -180,6 +180,7 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
   r.definition = t.file.string();
   r.test_hash = t.hash;
   r.mode = to_string(in.mode);
+  r.security = in.security;
   r.completed = in.failure.empty() && s.steps_completed == s.steps_planned && s.steps_planned > 0;
   if (!in.failure.empty()) r.failure = in.failure;
   r.sim_rate_hz = t.sim_rate_hz;

@@ -42,6 +42,7 @@ class Record {
 struct SummaryInput {
   const TestDefinition* test = nullptr;
   Mode mode = Mode::lockstep;
+  bool security = false;  // the run's participants used DDS Security
   double wall_s = 0.0;
   std::string failure;
   std::map<std::string, int> exit_codes;

@@ -212,6 +212,10 @@ int sysid(const SysidOptions& o) {
     fmt::print(stderr, "marths sysid: the excitation run failed (exit {}); see {}\n", rc, ro.out.string());
     return 1;
   }
+  if (!o.refit) {
+    fmt::print("marths sysid: the tracking error above is the excitation's, sent uncompensated: large (about 90 % on "
+               "the paper's box) and expected; the identification uses command and response as a pair\n");
+  }
   const Records rec = read_timeseries(ro.out / "timeseries.csv");
   if (static_cast<std::size_t>(rec.u.rows()) != ex.x.size()) {
     throw std::runtime_error(fmt::format("marths sysid: {} has {} steps, the excitation {}",

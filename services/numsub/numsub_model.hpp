@@ -17,6 +17,7 @@
 #include <Eigen/Dense>
 
 #include "common/ground_motion.hpp"
+#include "common/vec6.hpp"
 
 namespace marths {
 struct TestDefinition;
@@ -24,7 +25,6 @@ struct TestDefinition;
 
 namespace marths::numsub {
 
-using Vec6 = std::array<double, 6>;
 
 // The structural model. n = M.rows(). B (n x 6) maps the six Cartesian DOFs of
 // the experimental interface onto the model's DOFs: boundary displacement

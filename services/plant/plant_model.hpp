@@ -17,10 +17,10 @@
 #include <random>
 
 #include <Eigen/Dense>
+#include "common/vec6.hpp"
 
 namespace marths::plant {
 
-using Vec6 = std::array<double, 6>;
 
 struct ActuatorParams {
   double a1b0 = 2.1283e13;

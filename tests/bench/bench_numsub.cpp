@@ -20,6 +20,7 @@
 namespace {
 
 using namespace marths::numsub;
+using marths::Vec6;
 
 constexpr double kDt = 1.0 / 1024.0;
 constexpr int kSizes[][2] = {{2, 1}, {5, 5}, {18, 18}, {40, 40}, {57, 57}, {81, 81}};  // stories, bays

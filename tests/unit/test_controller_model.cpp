@@ -113,7 +113,9 @@ TEST(RampDown, FromMotionStopsAlongItThenRamps) {
   Vec6 out{};
   while (r.next(out)) {
     x.push_back(out[0]);
-    if (out[0] != 0.0) EXPECT_NEAR(out[1] / out[0], -0.4, 1e-9) << "one straight line";
+    if (out[0] != 0.0) {
+      EXPECT_NEAR(out[1] / out[0], -0.4, 1e-9) << "one straight line";
+    }
     ASSERT_LT(x.size(), 200000u);
   }
   EXPECT_EQ(x.back(), 0.0);

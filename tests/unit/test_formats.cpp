@@ -328,6 +328,7 @@ TEST(Formats, RunSummaryRoundTrip) {
   s.definition = "/deploy/examples/paper-sdof.yaml";
   s.test_hash = 0x0123456789abcdefULL;
   s.mode = "lockstep";
+  s.security = true;
   s.completed = true;
   s.sim_rate_hz = 1024;
   s.control_rate_hz = 4096;
@@ -350,6 +351,7 @@ TEST(Formats, RunSummaryRoundTrip) {
   EXPECT_EQ(b.definition, s.definition);
   EXPECT_EQ(b.test_hash, s.test_hash);
   EXPECT_EQ(b.mode, s.mode);
+  EXPECT_EQ(b.security, s.security);
   EXPECT_TRUE(b.completed);
   EXPECT_FALSE(b.failure.has_value());
   EXPECT_EQ(b.steps_planned, s.steps_planned);

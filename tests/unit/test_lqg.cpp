@@ -204,7 +204,7 @@ TEST(Feedback, RealTimeBlockIsTheDesignedCompensator) {
   std::normal_distribution<double> nd(0.0, 1e-4);
   double worst = 0, size = 0;
   for (int k = 0; k < 2000; ++k) {
-    controller::Vec6 e{}, u{};
+    Vec6 e{}, u{};
     Eigen::VectorXd ev(6);
     for (int i = 0; i < 6; ++i) ev(i) = e[static_cast<std::size_t>(i)] = nd(rng) + 1e-4 * std::sin(0.003 * k);
     fb.update(e, u);
@@ -225,8 +225,8 @@ TEST(Feedback, LimitsAndAntiWindup) {
   FeedbackMatrices f = matrices(d);
   f.limit.fill(1e-5);
   controller::Feedback fb(f, d.dt);
-  const controller::Vec6 e{1e-3, 0, 0, 0, 0, 0};  // a large constant error
-  controller::Vec6 u{};
+  const Vec6 e{1e-3, 0, 0, 0, 0, 0};  // a large constant error
+  Vec6 u{};
   for (int k = 0; k < 4096; ++k) {
     fb.update(e, u);
     for (int i = 0; i < 6; ++i) EXPECT_LE(std::abs(u[static_cast<std::size_t>(i)]), 1e-5);
@@ -429,7 +429,7 @@ TEST(Feedback, RealTimeBlockWithRolloff) {
   std::normal_distribution<double> nd(0.0, 1e-4);
   double worst = 0, size = 0;
   for (int k = 0; k < 2000; ++k) {
-    controller::Vec6 e{}, u{};
+    Vec6 e{}, u{};
     Eigen::VectorXd ev(6);
     for (int i = 0; i < 6; ++i) ev(i) = e[static_cast<std::size_t>(i)] = nd(rng) + 1e-4 * std::sin(0.003 * k);
     fb.update(e, u);
