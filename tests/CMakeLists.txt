@@ -54,6 +54,7 @@ marths_test(test_dds_qos dds integration/test_dds_qos.cpp)
 target_link_libraries(test_dds_qos PRIVATE marths_dds)
 
 marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
+target_link_libraries(test_end_to_end PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant)
 
 # The recorder's file and the monitor's arithmetic, without DDS.

@@ -1,4 +1,4 @@
-// The classical baseline of the comparison (issue 9): polynomial
+// The classical baseline of the comparison: polynomial
 // extrapolation of the target over the rig's delay, the compensator of the
 // early RTHS tests (Horiuchi et al. 1999, Nakashima's group), here per DOF
 // and with the identified delay, and nothing else: no gain correction, no

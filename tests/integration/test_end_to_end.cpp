@@ -1,6 +1,7 @@
 // The paper example end to end over real DDS: `marths run` starts numsub,
 // controller and plant as processes on loopback, each run in its own domain.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -74,9 +75,12 @@ TEST(EndToEnd, PaperExampleLockstep) {
   EXPECT_LT(j1, 17.0);
   EXPECT_NE(s.find("\"mode\": \"lockstep\""), std::string::npos);
   // Lockstep is reliable end to end: nothing lost, no index gaps.
-  EXPECT_NE(s.find("\"Target\": {\"offered\": 0, \"requested\": 0, \"samples_written\""), std::string::npos) << s;
-  EXPECT_NE(s.find("\"index_gaps\": {\"ActuatorCommand\": 0, \"DaqSample\": 0, \"Restoring\": 0, \"Target\": 0}"),
-            std::string::npos) << s;
+  const nlohmann::json j = nlohmann::json::parse(s);
+  EXPECT_EQ(j["samples_lost"]["Target"]["offered"], 0) << s;
+  EXPECT_EQ(j["samples_lost"]["Target"]["requested"], 0) << s;
+  EXPECT_TRUE(j["samples_lost"]["Target"].contains("samples_written")) << s;
+  EXPECT_EQ(j["index_gaps"], nlohmann::json({{"ActuatorCommand", 0}, {"DaqSample", 0}, {"Restoring", 0}, {"Target", 0}}))
+      << s;
 
   // timeseries.csv: a header and one row per step, recomputed here.
   std::ifstream csv(out / "timeseries.csv");
@@ -116,7 +120,8 @@ TEST(EndToEnd, RealtimeShortRunCompletes) {
   const std::string s = read_file(out / "summary.json");
   EXPECT_EQ(number(s, "steps_completed"), number(s, "steps_planned"));
   EXPECT_EQ(number(s, "steps_planned"), 3 * 1024 + 1);
-  EXPECT_NE(s.find("\"loops\": {\"controller\": {\"cycles\""), std::string::npos) << s;
+  const nlohmann::json j = nlohmann::json::parse(s);
+  EXPECT_TRUE(j["loops"]["controller"].contains("cycles")) << s;
   std::filesystem::remove_all(out);
 }
 
@@ -197,7 +202,7 @@ TEST(EndToEnd, KinematicsCommandRoundTrip) {
   pclose(p);
   const std::string ik(buf);
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(ik, m, std::regex("\"strokes\": \\[([^\\]]*)\\]"))) << ik;
+  ASSERT_TRUE(std::regex_search(ik, m, std::regex("\"strokes\": ?\\[([^\\]]*)\\]"))) << ik;
   std::string strokes = m[1];
   std::replace(strokes.begin(), strokes.end(), ',', ' ');
   p = popen((kBin + "/marths kinematics fk --json " + strokes).c_str(), "r");
@@ -205,7 +210,7 @@ TEST(EndToEnd, KinematicsCommandRoundTrip) {
   ASSERT_NE(fgets(buf, sizeof buf, p), nullptr);
   pclose(p);
   const std::string fk(buf);
-  ASSERT_TRUE(std::regex_search(fk, m, std::regex("\"pose\": \\[([^\\]]*)\\]"))) << fk;
+  ASSERT_TRUE(std::regex_search(fk, m, std::regex("\"pose\": ?\\[([^\\]]*)\\]"))) << fk;
   std::stringstream ss{m[1].str()};
   const double expected[6] = {0.012, -0.004, 0.002, 0.01, -0.02, 0.015};
   for (double e : expected) {

@@ -1,4 +1,4 @@
-// The feedback half of the compensator (paper 3.3 iv, issue 9): LQG/LTR on
+// The feedback half of the compensator (paper 3.3 iv): LQG/LTR on
 // the Cartesian tracking error, designed on marths sysid's identified model
 // H(s) (x_cmd -> x_meas) and discretised at the control rate.
 //
