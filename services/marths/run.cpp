@@ -279,6 +279,7 @@ int run(const RunOptions& o) {
   if (failure.empty()) {
     command(marths_CMD_START);
     auto last_print = t0;
+    std::optional<std::chrono::steady_clock::time_point> recorder_gone_at;
     while (any_running()) {
       drain();
       reap();
@@ -287,9 +288,31 @@ int run(const RunOptions& o) {
           failure = fmt::format("{} exited with code {}", c.service, c.exit_code);
         }
       }
-      // A test that is not recorded whole did not happen.
-      if (recorder && !recorder->running && failure.empty())
-        failure = fmt::format("recorder exited with code {} during the test", recorder->exit_code);
+      // A test that is not recorded whole did not happen. The recorder ends
+      // once every service has said its last word (DONE or FAILED) and the
+      // topics are quiet, while a service may still be tearing down its
+      // participant: that is the normal end, not a failure. Its final
+      // status reaches this reader too, within a grace period.
+      if (recorder && !recorder->running && failure.empty()) {
+        bool all_final = true;
+        for (const Child& c : children) {
+          const auto it = status.find(c.service);
+          all_final = all_final && it != status.end() &&
+                      (it->second.state == marths_SERVICE_DONE || it->second.state == marths_SERVICE_FAILED);
+        }
+        const auto now = std::chrono::steady_clock::now();
+        if (!recorder_gone_at) recorder_gone_at = now;
+        if (recorder->exit_code != 0 || (!all_final && now - *recorder_gone_at > std::chrono::seconds(2))) {
+          failure = fmt::format("recorder exited with code {} during the test", recorder->exit_code);
+        } else if (now - *recorder_gone_at > std::chrono::duration<double>(t.qos.flush_timeout_s + 10.0)) {
+          // Its final status said, a service has no reason to stay longer
+          // than its flush: it hangs in its teardown.
+          for (const Child& c : children)
+            if (c.running && failure.empty())
+              failure = fmt::format("{} still running {:g} s after its final status", c.service,
+                                    t.qos.flush_timeout_s + 10.0);
+        }
+      }
       if (g_interrupted && failure.empty()) failure = "interrupted";
       if (!failure.empty()) break;
       const auto now = std::chrono::steady_clock::now();
