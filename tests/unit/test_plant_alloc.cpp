@@ -8,56 +8,18 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/unit/alloc_counter.hpp"
+
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <numbers>
 #include <string>
 
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-}
-
-namespace {
-thread_local bool t_counting = false;
-thread_local long t_allocations = 0;
-inline void count() {
-  if (t_counting) ++t_allocations;
-}
-}  // namespace
-
-extern "C" {
-void* malloc(std::size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t m) {
-  count();
-  return __libc_calloc(n, m);
-}
-void* realloc(void* p, std::size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(std::size_t a, std::size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-void* memalign(std::size_t a, std::size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** out, std::size_t a, std::size_t n) {
-  count();
-  void* p = __libc_memalign(a, n);
-  if (!p) return 12;  // ENOMEM
-  *out = p;
-  return 0;
-}
-}
+// Counts every heap allocation of the thread while t_counting is set
+// (tests/unit/alloc_counter.cpp replaces malloc and its kin).
+using marths_test::t_allocations;
+using marths_test::t_counting;
 
 namespace marths::plant {
 namespace {

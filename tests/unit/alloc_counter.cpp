@@ -1,0 +1,53 @@
+// The heap allocation counter of the allocation tests: malloc and its kin
+// replaced for the whole test program, counting per thread while asked.
+#include "tests/unit/alloc_counter.hpp"
+
+#include <cstddef>
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+}
+
+namespace marths_test {
+thread_local bool t_counting = false;
+thread_local long t_allocations = 0;
+}  // namespace marths_test
+
+namespace {
+inline void count() {
+  if (marths_test::t_counting) ++marths_test::t_allocations;
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t m) {
+  count();
+  return __libc_calloc(n, m);
+}
+void* realloc(void* p, std::size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+void* memalign(std::size_t a, std::size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+int posix_memalign(void** out, std::size_t a, std::size_t n) {
+  count();
+  void* p = __libc_memalign(a, n);
+  if (!p) return 12;  // ENOMEM
+  *out = p;
+  return 0;
+}
+}
