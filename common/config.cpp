@@ -8,6 +8,9 @@
 #include <set>
 #include <sstream>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
@@ -198,6 +201,139 @@ double parse_quantity(const std::string& text, const std::string& dimension,
   throw ConfigError(fmt::format("'{}': unit '{}' is not a {} unit (use {})", text, unit, dimension,
                                 fmt::join(names, ", ")));
 }
+
+namespace {
+
+bool is_ipv4(const std::string& a) {
+  in_addr addr{};
+  return inet_pton(AF_INET, a.c_str(), &addr) == 1;
+}
+
+// numerical: where the Target comes from (numsub, or an OpenFresco client).
+void parse_numerical(Fields& top, TestDefinition& t) {
+  Fields f = top.sub("numerical");
+  auto& n = t.numerical;
+  n.source = f.text("source", "numsub", {"numsub", "openfresco"});
+  if (n.source == "numsub") {
+    f.finish();
+    return;
+  }
+  n.protocol = f.text("protocol", "simapp", {"simapp", "actor"});
+  n.port = static_cast<int>(f.integer("port", 8090, 1, 65535));
+  n.bind = f.text("bind", "127.0.0.1");
+  if (!is_ipv4(n.bind)) f.fail(f.field("bind"), fmt::format("'{}' is not an IPv4 address", n.bind), f.raw("bind"));
+  {
+    const YAML::Node a = f.raw("allow");
+    if (a) {
+      if (!a.IsSequence()) f.fail(f.field("allow"), "must be a list of IPv4 addresses", a);
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        const std::string v = a[i].IsScalar() ? a[i].as<std::string>() : std::string();
+        if (!is_ipv4(v)) f.fail(fmt::format("{}[{}]", f.field("allow"), i), fmt::format("'{}' is not an IPv4 address", v), a[i]);
+        n.allow.push_back(v);
+      }
+    }
+  }
+  {
+    Fields u = f.sub("units");
+    n.length_unit = u.text("length", "m", {"m", "mm", "cm", "in"});
+    n.force_unit = u.text("force", "N", {"N", "kN", "kip"});
+    n.length_factor = parse_quantity("1 " + n.length_unit, "length", u.field("length"));
+    n.force_factor = parse_quantity("1 " + n.force_unit, "force", u.field("force"));
+    u.finish();
+  }
+  n.timeout_s = f.number("timeout", 4.0, "time", 0.0, 86400.0, true);
+  // The controller waits qos.step_timeout for the next Target: the site must
+  // call its client lost first, or the Event would blame the site.
+  if (n.timeout_s >= t.qos.step_timeout_s) {
+    f.fail(f.field("timeout"), fmt::format("{:g} s must be shorter than qos.step_timeout ({:g} s), the controller's "
+                                           "wait for the next Target",
+                                           n.timeout_s, t.qos.step_timeout_s),
+           f.raw("timeout"));
+  }
+  n.connect_timeout_s = f.number("connect_timeout", 300.0, "time", 0.0, 86400.0, true);
+  n.max_steps = static_cast<std::uint64_t>(f.integer("max_steps", 10000000, 1, 100000000));
+  // The client's DOFs: by name (each one Cartesian DOF) or a transformation.
+  static const char* kDofNames[6] = {"x", "y", "z", "rx", "ry", "rz"};
+  if (f.has("dofs") && f.has("transformation")) {
+    f.fail(f.field("dofs"), "give dofs or transformation, not both", f.raw("dofs"));
+  }
+  if (f.has("transformation")) {
+    const YAML::Node m = f.raw("transformation");
+    const std::string fld = f.field("transformation");
+    if (!m.IsSequence() || m.size() != 6) {
+      f.fail(fld, "must be 6 rows (x y z rx ry rz), each a list of one entry per client DOF", m);
+    }
+    n.n_dofs = 0;
+    for (std::size_t i = 0; i < 6; ++i) {
+      if (!m[i].IsSequence() || m[i].size() < 1 || m[i].size() > 64) {
+        f.fail(fmt::format("{}[{}]", fld, i), "must be a list of 1 to 64 numbers (one per client DOF)", m[i]);
+      }
+      if (i == 0) n.n_dofs = static_cast<int>(m[0].size());
+      if (static_cast<int>(m[i].size()) != n.n_dofs) {
+        f.fail(fmt::format("{}[{}]", fld, i), fmt::format("has {} entries, row 0 has {}", m[i].size(), n.n_dofs), m[i]);
+      }
+    }
+    n.T.assign(static_cast<std::size_t>(6 * n.n_dofs), 0.0);
+    for (std::size_t i = 0; i < 6; ++i) {
+      for (std::size_t j = 0; j < static_cast<std::size_t>(n.n_dofs); ++j) {
+        const std::string e = fmt::format("{}[{}][{}]", fld, i, j);
+        const double v = f.quantity(m[i][j], "number", e);
+        if (!std::isfinite(v) || std::abs(v) > 1e6) f.fail(e, fmt::format("{:g} is not a plausible factor", v), m[i][j]);
+        n.T[i * static_cast<std::size_t>(n.n_dofs) + j] = v;
+      }
+    }
+  } else {
+    const YAML::Node d = f.raw("dofs");
+    std::vector<std::string> names{"x"};
+    if (d) {
+      if (!d.IsSequence() || d.size() < 1 || d.size() > 6) f.fail(f.field("dofs"), "must be a list of 1 to 6 of x, y, z, rx, ry, rz", d);
+      names.clear();
+      for (std::size_t i = 0; i < d.size(); ++i) names.push_back(d[i].IsScalar() ? d[i].as<std::string>() : "");
+    }
+    n.n_dofs = static_cast<int>(names.size());
+    n.T.assign(static_cast<std::size_t>(6 * n.n_dofs), 0.0);
+    std::set<int> seen;
+    for (std::size_t j = 0; j < names.size(); ++j) {
+      int c = -1;
+      for (int k = 0; k < 6; ++k)
+        if (names[j] == kDofNames[k]) c = k;
+      const std::string e = fmt::format("{}[{}]", f.field("dofs"), j);
+      if (c < 0) f.fail(e, fmt::format("'{}' is not one of x, y, z, rx, ry, rz", names[j]), d ? d[j] : YAML::Node());
+      if (!seen.insert(c).second) f.fail(e, fmt::format("'{}' is given twice", names[j]), d[j]);
+      n.T[static_cast<std::size_t>(c) * names.size() + j] = 1.0;
+    }
+  }
+  // The matrices the client may ask for, n x n in the client's units.
+  const auto nd = static_cast<std::size_t>(n.n_dofs);
+  auto matrix = [&](const std::string& key) {
+    const YAML::Node m = f.raw(key);
+    std::vector<double> out(nd * nd, 0.0);
+    if (!m) return out;
+    const std::string fld = f.field(key);
+    if (nd == 1 && m.IsScalar()) {
+      out[0] = f.quantity(m, "number", fld);
+      if (!std::isfinite(out[0])) f.fail(fld, "is not finite", m);
+      return out;
+    }
+    if (!m.IsSequence() || m.size() != nd) f.fail(fld, fmt::format("must be {} rows of {} numbers (client units)", nd, nd), m);
+    for (std::size_t i = 0; i < nd; ++i) {
+      if (!m[i].IsSequence() || m[i].size() != nd) f.fail(fmt::format("{}[{}]", fld, i), fmt::format("must be a list of {} numbers", nd), m[i]);
+      for (std::size_t j = 0; j < nd; ++j) {
+        const std::string e = fmt::format("{}[{}][{}]", fld, i, j);
+        out[i * nd + j] = f.quantity(m[i][j], "number", e);
+        if (!std::isfinite(out[i * nd + j])) f.fail(e, "is not finite", m[i][j]);
+      }
+    }
+    return out;
+  };
+  n.initial_stiffness = matrix("initial_stiffness");
+  n.tangent_stiffness = f.has("tangent_stiffness") ? matrix("tangent_stiffness") : n.initial_stiffness;
+  n.damping = matrix("damping");
+  n.mass = matrix("mass");
+  f.finish();
+}
+
+}  // namespace
 
 TestDefinition load_test(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
   const std::string fname = file.string();
@@ -422,6 +558,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.sysid.order = static_cast<int>(f.integer("order", 4, 1, 20));
     f.finish();
   }
+  parse_numerical(top, t);
   top.finish();
 
   // File paths are stored absolute so that the canonical form, and with it

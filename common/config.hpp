@@ -224,6 +224,33 @@ struct TestDefinition {
     int order = 4;                            // common denominator order per output
   } sysid;
 
+  // Where the Target comes from (section numerical, optional): numsub, from
+  // the structure and ground_motion sections, or an OpenFresco client (an
+  // OpenSees model) through marths-openfresco (docs/opensees.md).
+  struct Numerical {
+    std::string source = "numsub";       // numsub | openfresco
+    std::string protocol = "simapp";     // simapp (element genericClient) | actor (expSite ShadowSite)
+    int port = 8090;
+    std::string bind = "127.0.0.1";      // IPv4 address to listen on
+    std::vector<std::string> allow;      // client IPv4 addresses; empty: any that reaches `bind`
+    // The client model's units; marths converts to SI and back.
+    std::string length_unit = "m", force_unit = "N";
+    double length_factor = 1.0, force_factor = 1.0;  // SI per client unit
+    double timeout_s = 4.0;              // longest silence of a stepping client (< qos.step_timeout)
+    double connect_timeout_s = 300.0;    // longest wait for the client to connect and set up
+    // The client's DOFs (its trial vector) to the interface's Cartesian
+    // DOFs: x_cart = T d, 6 x n_dofs row-major.
+    int n_dofs = 1;
+    std::vector<double> T{1, 0, 0, 0, 0, 0};
+    // The answers to getInitialStiff, getTangentStiff, getDamp, getMass:
+    // n_dofs x n_dofs row-major, in the client's units (force/length,
+    // force*time/length, force*time^2/length); zeros when not given.
+    std::vector<double> initial_stiffness, tangent_stiffness, damping, mass;
+    // The test ends at this step at the latest (the client decides when
+    // before: shutdown, die or a closed connection).
+    std::uint64_t max_steps = 10000000;
+  } numerical;
+
   std::string canonical_yaml;  // the definition after --set, as YAML
   // FNV-1a of the values after --set, with each referenced file (record,
   // pins, calibration) by the hash of its bytes, not its path: all services
