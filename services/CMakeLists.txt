@@ -91,6 +91,19 @@ add_executable(marths-excite excite/excite_node.cpp)
 target_link_libraries(marths-excite PRIVATE marths_dds marths_excitation)
 marths_warnings(marths-excite)
 
+# ---- openfresco: an OpenFresco experimental site in numsub's place ----------
+# The two protocols' messages as pure functions on bytes (the entry points of
+# a fuzz target: decode_simapp_sizes, decode_actor_*, decode_message) and the
+# client's DOFs and units against the interface's; no sockets, no DDS.
+add_library(marths_openfresco_protocol openfresco/protocol.cpp openfresco/site_mapping.cpp)
+target_include_directories(marths_openfresco_protocol PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_openfresco_protocol PUBLIC marths_core PRIVATE fmt::fmt)
+marths_warnings(marths_openfresco_protocol)
+
+add_executable(marths-openfresco openfresco/openfresco_node.cpp)
+target_link_libraries(marths-openfresco PRIVATE marths_dds marths_openfresco_protocol)
+marths_warnings(marths-openfresco)
+
 # ---- marths: the operator's command and its offline procedures -------------
 # System identification (paper 3.3 iii): H1 with Welch averaging (FFTW3),
 # the MIMO fit (Ceres) and the emulator's linearised response.
@@ -111,6 +124,6 @@ target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}
   MARTHS_SYSID_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py")
 marths_warnings(marths)
 
-install(TARGETS marths marths-numsub marths-controller marths-plant marths-recorder marths-excite RUNTIME DESTINATION bin)
+install(TARGETS marths marths-numsub marths-controller marths-plant marths-recorder marths-excite marths-openfresco RUNTIME DESTINATION bin)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/report.py ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py
   DESTINATION share/marths)

@@ -225,10 +225,25 @@ marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
 
+# The OpenFresco protocols' decoder against hand-written bytes, the client's
+# units and DOFs, the numerical section; no sockets, no DDS.
+marths_test(test_openfresco_protocol unit unit/test_openfresco_protocol.cpp)
+target_link_libraries(test_openfresco_protocol PRIVATE marths_openfresco_protocol)
+
+# OpenFresco clients drive marths: the suite's own client over real TCP
+# (both protocols, SI and N-mm, against numsub's run), and every fault
+# (domains 180..199).
+foreach(name simapp_si_matches_numsub simapp_n_mm_matches_numsub actor_si_matches_numsub actor_n_mm_matches_numsub
+    unknown_action_refused wrong_size_refused non_finite_trial_refused trial_past_pose_limit_refused
+    actor_unexpected_action_refused absurd_setup_and_other_version_refused silent_client_is_lost_and_ramped_to_rest
+    closed_connection_ends_the_test second_client_refused foreign_address_refused no_client_times_out_cleanly)
+  marths_py_test(integration/test_openfresco.py OpenFresco.test_${name} dds 300)
+endforeach()
+
 # The layout's rules: what the loop's processes include and link, and that a
 # pure unit test links no DDS.
 set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
-  test_lbcb_kinematics test_controller_model)
+  test_lbcb_kinematics test_controller_model test_openfresco_protocol)
 set(pure_files "")
 foreach(t ${MARTHS_PURE_TESTS})
   list(APPEND pure_files $<TARGET_FILE:${t}>)

@@ -39,9 +39,42 @@ namespace {
 volatile sig_atomic_t g_interrupted = 0;
 void on_signal(int) { g_interrupted = 1; }
 
+// Prints where marths-openfresco listens and waits until its client has
+// connected and set up (its status says so), it has exited, or the
+// connect timeout has passed; marths-openfresco reports each case itself.
+void wait_for_openfresco_client(const TestDefinition& t, Child& site, dds::Reader<marths_ServiceStatus>& status_reader,
+                                volatile sig_atomic_t& interrupted) {
+  const auto& n = t.numerical;
+  fmt::print("  OpenFresco {} site on {}:{} (units {}, {}): start the client now (waiting up to {:g} s)\n", n.protocol,
+             n.bind, n.port, n.length_unit, n.force_unit, n.connect_timeout_s);
+  std::fflush(stdout);
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(n.connect_timeout_s + t.qos.start_timeout_s + 5.0);
+  while (site.running && !interrupted && std::chrono::steady_clock::now() < deadline) {
+    marths_ServiceStatus st;
+    while (status_reader.take(st)) {
+      if (std::strcmp(st.service, "openfresco") != 0) continue;
+      if (std::strncmp(st.detail, "OpenFresco client ", 18) == 0 || st.state != marths_SERVICE_STARTING) {
+        fmt::print("  {}\n", st.detail);
+        return;
+      }
+    }
+    int wstatus = 0;
+    if (waitpid(site.pid, &wstatus, WNOHANG) == site.pid) {
+      site.running = false;
+      site.exit_code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 }  // namespace
 
-int run(const RunOptions& o) {
+int run(const RunOptions& options) {
+  // numerical.source openfresco: an OpenFresco client (OpenSees) steps the
+  // test through marths-openfresco, in numsub's place.
+  RunOptions o = options;
+  if (o.source == "numsub" && load_test(o.test, o.sets).numerical.source == "openfresco") o.source = "openfresco";
   std::optional<Deployment> dep;
   std::vector<std::string> sets = o.sets;
   if (!o.hosts.empty()) {
@@ -146,7 +179,15 @@ int run(const RunOptions& o) {
     }
   }
   std::vector<Child> children;
+  if (o.source == "openfresco") {
+    // The site first: the box starts only once the client is there (the
+    // client may take minutes to come, the others' start would time out).
+    auto [a, so] = placement(o.source, args);
+    children.push_back(spawn(o.source, a, out_abs / "openfresco.log", so));
+    wait_for_openfresco_client(t, children.back(), status_reader, g_interrupted);
+  }
   for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
+    if (s == "openfresco") continue;
     auto [a, so] = placement(s, args);
     children.push_back(spawn(s, a, out_abs / fmt::format("{}.log", s), so));
   }
@@ -323,7 +364,10 @@ int run(const RunOptions& o) {
         const std::uint64_t total = rec.planned();
         const double pct = total ? 100.0 * static_cast<double>(done) / static_cast<double>(total) : 0.0;
         const double factor = wall > 0 ? static_cast<double>(done) / t.sim_rate_hz / wall : 0.0;
-        if (mode == Mode::lockstep) {
+        if (o.source == "openfresco") {
+          // The client decides when the test ends: there is no total yet.
+          fmt::print("  step {} ({:.2f} x real time, paced by the OpenFresco client)\n", done, factor);
+        } else if (mode == Mode::lockstep) {
           // Lockstep waits for every sample: it keeps no rate, so a deadline
           // means nothing here and is not shown.
           fmt::print("  step {}/{} ({:.0f} %), {:.2f} x real time (lockstep: as fast as the loop goes)\n", done, total,
