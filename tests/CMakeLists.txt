@@ -232,8 +232,8 @@ target_link_libraries(test_openfresco_protocol PRIVATE marths_openfresco_protoco
 
 # OpenFresco clients drive marths: the suite's own client over real TCP
 # (both protocols, SI and N-mm, against numsub's run), and every fault
-# (domains 180..199).
-foreach(name simapp_si_matches_numsub simapp_n_mm_matches_numsub actor_si_matches_numsub actor_n_mm_matches_numsub
+# (domains 175..199).
+foreach(name simapp_si_matches_numsub simapp_explicit_newmark_matches_numsub_rms simapp_n_mm_matches_numsub actor_si_matches_numsub actor_n_mm_matches_numsub
     unknown_action_refused wrong_size_refused non_finite_trial_refused trial_past_pose_limit_refused
     actor_unexpected_action_refused absurd_setup_and_other_version_refused silent_client_is_lost_and_ramped_to_rest
     closed_connection_ends_the_test second_client_refused foreign_address_refused no_client_times_out_cleanly)

@@ -187,7 +187,8 @@ int run(const RunOptions& options) {
     wait_for_openfresco_client(t, children.back(), status_reader, g_interrupted);
   }
   for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
-    if (s == "openfresco") continue;
+    // The site is gone (no client, or a refused one, until its timeout): the box is not started.
+    if (s == "openfresco" || (o.source == "openfresco" && !children.front().running)) continue;
     auto [a, so] = placement(s, args);
     children.push_back(spawn(s, a, out_abs / fmt::format("{}.log", s), so));
   }

@@ -351,7 +351,7 @@ int run(Node& node) {
   // Waits for Restoring(step), as numsub does: while the controller holds or
   // ramps, waiting is no fault; it is one when the controller goes away.
   marths_Restoring last_rest{};
-  bool controller_stopped = false;
+  bool controller_stopped = false, controller_lost = false;
   auto wait_restoring = [&](std::uint64_t step) -> int {
     const auto timeout = static_cast<std::int64_t>(t.qos.step_timeout_s * 1e9);
     std::int64_t waited_from = monotonic_ns();
@@ -392,11 +392,13 @@ int run(Node& node) {
       if (restoring_reader.alive_writers() == 0) {
         node.event(marths_SEVERITY_ERROR, "peer_lost",
                    fmt::format("the controller is gone (its Restoring writer lost its liveliness) at step {}", step), step);
+        controller_lost = true;
         return 4;
       }
       if (monotonic_ns() - waited_from > timeout) {
         node.event(marths_SEVERITY_ERROR, "peer_lost",
                    fmt::format("no Restoring for step {} within {:g} s: controller gone?", step, t.qos.step_timeout_s), step);
+        controller_lost = true;
         return 4;
       }
       ws.wait(DDS_MSECS(20));
@@ -406,7 +408,7 @@ int run(Node& node) {
   // box holds, at rest, and the record ends there; the controller then ramps
   // to rest as at the end of any record.
   auto end_at_rest = [&] {
-    if (controller_stopped) return;
+    if (controller_stopped || controller_lost) return;
     last_step = k + 1;
     publish(k + 1, x_now, Vec6{}, Vec6{});
     if (wait_restoring(k + 1) == 0) {

@@ -30,11 +30,27 @@ class Closed(Exception):
 def recv_exact(sock, n):
     buf = b""
     while len(buf) < n:
-        chunk = sock.recv(n - len(buf))
+        try:
+            chunk = sock.recv(n - len(buf))
+        except (ConnectionResetError, BrokenPipeError) as e:
+            raise Closed(f"connection reset after {len(buf)} of {n} bytes") from e
         if not chunk:
             raise Closed(f"connection closed after {len(buf)} of {n} bytes")
         buf += chunk
     return buf
+
+
+def expect_closed(sock, payload=b""):
+    """Sends `payload` (if the site still reads) and returns once the site has
+    closed the connection; raises AssertionError if it answers instead."""
+    try:
+        if payload:
+            sock.sendall(payload)
+        recv_exact(sock, 1)
+    except (Closed, ConnectionResetError, BrokenPipeError):
+        sock.close()
+        return
+    raise AssertionError("the site answered instead of closing the connection")
 
 
 def connect(port, host="127.0.0.1", source=None, timeout=60.0, attempts=600):
@@ -155,11 +171,17 @@ def at(acc, dt, t):
 
 
 def run_sdof(client, record, scale, k_num, k_phys, freq=1.0, zeta=0.05, rate=1024.0, duration=5.0,
-             length=1.0, force=1.0, commit=True):
+             length=1.0, force=1.0, commit=True, method="newmark"):
     """The paper's SDOF on the client side: m u'' + c u' + k_num u + R = -m a_g,
     R from the site; in the client's units (length, force: SI per unit).
-    Explicit Newmark (central difference): trial u(n+1) from step n, then
-    R(n+1), then a(n+1). Returns the number of steps."""
+    The site's force at rest (getForce before the first trial) starts it.
+
+    method "newmark": explicit Newmark (gamma 1/2, beta 0, the central
+    difference): trial u(n+1) from step n, then R(n+1), then a(n+1).
+    method "rk4": classical Runge-Kutta over each step with R(n) held and the
+    ground linear across it, the discretisation of numsub's sdof (erk4): the
+    two runs then see the same structure step for step, and any difference
+    is the site's. Returns the number of trials."""
     acc, rdt = read_at2(record, scale)
     omega = 2 * math.pi * freq
     m_si = (k_num + k_phys) / omega ** 2
@@ -169,17 +191,38 @@ def run_sdof(client, record, scale, k_num, k_phys, freq=1.0, zeta=0.05, rate=102
     k = k_num * length / force
     dt = 1.0 / rate
     n_steps = int(math.floor(duration * rate + 1e-9))
-    u = v = a = 0.0
+    r = client.force()[0]
+
+    def p(t):
+        return -m * at(acc, rdt, t) / length
+
+    u = v = 0.0
+    a = (p(0.0) - r) / m
     for n in range(n_steps):
-        t1 = (n + 1) * dt
-        u1 = u + dt * v + 0.5 * dt * dt * a
-        v_pred = v + 0.5 * dt * a
-        client.trial([u1], [v_pred], [a], t1)
-        r = client.force()[0]
-        p = -m * at(acc, rdt, t1) / length
-        a1 = (p - k * u1 - r - c * v_pred) / (m + 0.5 * dt * c)
-        v = v + 0.5 * dt * (a + a1)
-        u, a = u1, a1
+        t0, t1 = n * dt, (n + 1) * dt
+        if method == "newmark":
+            u1 = u + dt * v + 0.5 * dt * dt * a
+            v1 = v + 0.5 * dt * a
+            client.trial([u1], [v1], [a], t1)
+            r = client.force()[0]
+            a1 = (p(t1) - k * u1 - r - c * v1) / (m + 0.5 * dt * c)
+            v = v + 0.5 * dt * (a + a1)
+            u, a = u1, a1
+        else:
+            p0, p1 = p(t0), p(t1)
+
+            def f(tau, uu, vv):
+                return vv, (p0 + (p1 - p0) * tau / dt - k * uu - c * vv - r) / m
+
+            k1u, k1v = f(0.0, u, v)
+            k2u, k2v = f(0.5 * dt, u + 0.5 * dt * k1u, v + 0.5 * dt * k1v)
+            k3u, k3v = f(0.5 * dt, u + 0.5 * dt * k2u, v + 0.5 * dt * k2v)
+            k4u, k4v = f(dt, u + dt * k3u, v + dt * k3v)
+            u = u + dt / 6 * (k1u + 2 * k2u + 2 * k3u + k4u)
+            v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            a = f(dt, u, v)[1]
+            client.trial([u], [v], [a], t1)
+            r = client.force()[0]
         if commit:
             client.commit(t1)
     return n_steps

@@ -1,7 +1,7 @@
 """OpenFresco clients drive marths: the test suite's own client
 (openfresco_client.py, written from the protocols) steps the paper's SDOF
 through marths-openfresco over real TCP, with real services over real
-Cyclone DDS on loopback, in lockstep. Domains 181..199.
+Cyclone DDS on loopback, in lockstep. Domains 175..199.
 
 The accuracy cases compare with numsub's lockstep run of the same SDOF
 (RMS error and J1 within 0.1 point / 0.1 ms). The fault cases each assert
@@ -67,7 +67,7 @@ def numsub_reference(domain):
 
 
 class OpenFresco(unittest.TestCase):
-    def drive(self, name, domain, protocol, length, force, *sets):
+    def drive(self, name, domain, ref_domain, protocol, length, force, *sets, method="rk4"):
         out, run, port = start_site(name, domain, f"numerical.protocol={protocol}",
                                     f"numerical.units.length={length[0]}", f"numerical.units.force={force[0]}",
                                     f"numerical.initial_stiffness={K * length[1] / force[1]}", *sets)
@@ -78,19 +78,22 @@ class OpenFresco(unittest.TestCase):
             k0 = c.matrix(ofc.GET_INITIAL_STIFF)
             self.assertAlmostEqual(k0[0][0], K * length[1] / force[1], places=9)
             self.assertEqual(c.matrix(ofc.GET_MASS), [[0.0]])
-        n = ofc.run_sdof(c, RECORD, 0.03, K, K, duration=DURATION, length=length[1], force=force[1])
+        n = ofc.run_sdof(c, RECORD, 0.03, K, K, duration=DURATION, length=length[1], force=force[1], method=method)
         # The measured displacement comes back in the client's units.
         d = c.disp()[0]
         c.shutdown()
         code, output = finish(run)
         self.assertEqual(code, 0, output)
         s = lib.summary(out)
-        ref = numsub_reference(domain + 15)
+        ref = numsub_reference(ref_domain)
         print(f"{name}: RMS {s['rms_error_pct']:.4f} % (numsub {ref['rms_error_pct']:.4f} %), J1 "
               f"{s['j1_delay_ms']:.4f} ms (numsub {ref['j1_delay_ms']:.4f} ms)", file=sys.stderr)
         self.assertEqual(s["steps_completed"], n + 2)  # rest, the trials, the rest at the end
         self.assertLess(abs(s["rms_error_pct"] - ref["rms_error_pct"]), 0.1)
-        self.assertLess(abs(s["j1_delay_ms"] - ref["j1_delay_ms"]), 0.1)
+        if method == "rk4":
+            # numsub's discretisation on the client side: the same structure
+            # step for step, so the delay of the box's response is the same.
+            self.assertLess(abs(s["j1_delay_ms"] - ref["j1_delay_ms"]), 0.1)
         rec = lib.load_record(os.path.join(out, "record.mat"))
         x_meas = rec["Restoring"]["x_meas"][:, 0]
         self.assertAlmostEqual(d * length[1], x_meas[n], delta=1e-12 + 1e-9 * abs(x_meas[n]))
@@ -99,16 +102,23 @@ class OpenFresco(unittest.TestCase):
         return s
 
     def test_simapp_si_matches_numsub(self):
-        self.drive("of_simapp_si", 181, "simapp", ("m", 1.0), ("N", 1.0))
+        self.drive("of_simapp_si", 181, 196, "simapp", ("m", 1.0), ("N", 1.0))
+
+    def test_simapp_explicit_newmark_matches_numsub_rms(self):
+        """As an OpenSees model would integrate (explicit Newmark): the RMS
+        error within 0.1 point of numsub's. Its J1 differs by about 0.14 ms:
+        Newmark's force enters the step half a step earlier than numsub's
+        held one, which shifts the hybrid system's response, not the box's."""
+        self.drive("of_simapp_newmark", 185, 175, "simapp", ("m", 1.0), ("N", 1.0), method="newmark")
 
     def test_simapp_n_mm_matches_numsub(self):
-        self.drive("of_simapp_nmm", 182, "simapp", ("mm", 1e-3), ("N", 1.0))
+        self.drive("of_simapp_nmm", 182, 197, "simapp", ("mm", 1e-3), ("N", 1.0))
 
     def test_actor_si_matches_numsub(self):
-        self.drive("of_actor_si", 183, "actor", ("m", 1.0), ("N", 1.0))
+        self.drive("of_actor_si", 183, 198, "actor", ("m", 1.0), ("N", 1.0))
 
     def test_actor_n_mm_matches_numsub(self):
-        self.drive("of_actor_nmm", 184, "actor", ("mm", 1e-3), ("N", 1.0))
+        self.drive("of_actor_nmm", 184, 199, "actor", ("mm", 1e-3), ("N", 1.0))
 
     # ---- faults: each names itself in an Event, and nothing moves ----
     def assert_nothing_moved(self, out):
@@ -120,12 +130,8 @@ class OpenFresco(unittest.TestCase):
         out, run, port = start_site(name, domain, f"numerical.protocol={protocol}")
         c = ofc.Client(ofc.connect(port), protocol)
         c.sock.sendall(payload(c))
-        try:
-            c.sock.shutdown(socket.SHUT_WR)
-            ofc.recv_exact(c.sock, 1)  # the site closes its end
-            self.fail("the site answered a bad message")
-        except ofc.Closed:
-            pass
+        c.sock.shutdown(socket.SHUT_WR)
+        ofc.expect_closed(c.sock)  # the site closes its end, answering nothing
         rc, output = finish(run)
         self.assertNotEqual(rc, 0, output)
         ev = events(out, code)
@@ -137,37 +143,35 @@ class OpenFresco(unittest.TestCase):
         self.assert_nothing_moved(out)
 
     def test_unknown_action_refused(self):
-        self.bad_first_message("of_unknown", 185, lambda c: c.pack([42], c.data_size), "unknown_action",
+        self.bad_first_message("of_unknown", 186, lambda c: c.pack([42], c.data_size), "unknown_action",
                                "unknown action code 42")
 
     def test_wrong_size_refused(self):
-        self.bad_first_message("of_size", 186, lambda c: c.pack([3, 0.01], 17), "wrong_size",
+        self.bad_first_message("of_size", 187, lambda c: c.pack([3, 0.01], 17), "wrong_size",
                                "a message of 136 bytes, expected 2048")
 
     def test_non_finite_trial_refused(self):
-        self.bad_first_message("of_nan", 187, lambda c: c.pack([3, float("nan"), 0, 0, 0], c.data_size), "non_finite",
+        self.bad_first_message("of_nan", 188, lambda c: c.pack([3, float("nan"), 0, 0, 0], c.data_size), "non_finite",
                                "value [1] is nan")
 
     def test_trial_past_pose_limit_refused(self):
-        self.bad_first_message("of_limit", 188, lambda c: c.pack([3, 0.06, 0, 0, 0.001], c.data_size), "limit",
+        self.bad_first_message("of_limit", 189, lambda c: c.pack([3, 0.06, 0, 0, 0.001], c.data_size), "limit",
                                "x at 60 mm, beyond controller.pose_limit 50.8 mm")
 
     def test_actor_unexpected_action_refused(self):
-        self.bad_first_message("of_actor_bad", 189, lambda c: c.pack([10], c.data_size), "unknown_action",
+        self.bad_first_message("of_actor_bad", 190, lambda c: c.pack([10], c.data_size), "unknown_action",
                                "action 10 (getForce) is not valid here", protocol="actor")
 
     def test_absurd_setup_and_other_version_refused(self):
-        out, run, port = start_site("of_setup", 190, "numerical.protocol=actor", "numerical.connect_timeout=60")
+        out, run, port = start_site("of_setup", 191, "numerical.protocol=actor", "numerical.connect_timeout=60")
         # An OpenFresco 2.6 ShadowSite: answered with the site's version, then refused.
         s = ofc.connect(port)
         s.sendall(ofc.struct.pack("<i", 1))
         ofc.recv_exact(s, 4)
         s.sendall(ofc.Client.pack([1, 7, 2.6], 256))
         reply = ofc.struct.unpack("<256d", ofc.recv_exact(s, 8 * 256))
-        self.assertEqual(reply[2], 2.6)
-        with self.assertRaises(ofc.Closed):
-            ofc.recv_exact(s, 1)
-        s.close()
+        self.assertEqual(reply[2], 2.8)  # the site's own version: a ShadowSite then reports the mismatch
+        ofc.expect_closed(s)
         # Absurd sizes: refused, the site waits for another client.
         s = ofc.connect(port)
         s.sendall(ofc.struct.pack("<i", 1))
@@ -175,10 +179,7 @@ class OpenFresco(unittest.TestCase):
         s.sendall(ofc.Client.pack([1, 7, 2.7], 256))
         ofc.recv_exact(s, 8 * 256)
         s.sendall(ofc.Client.pack([2, 8], 256))
-        s.sendall(ofc.struct.pack("<10i", 1, 1, 1, 0, 0, 1, 0, 0, 5000, 0))
-        with self.assertRaises(ofc.Closed):
-            ofc.recv_exact(s, 1)
-        s.close()
+        ofc.expect_closed(s, ofc.struct.pack("<10i", 1, 1, 1, 0, 0, 1, 0, 0, 5000, 0))
         # A good client then steps the test and ends it.
         c = ofc.Client(ofc.connect(port), "actor", version=2.7)
         for i in range(1, 50):
@@ -195,7 +196,7 @@ class OpenFresco(unittest.TestCase):
         self.assertIn("sizeDaq force = 5000 is outside", b[0]["message"])
 
     def test_silent_client_is_lost_and_ramped_to_rest(self):
-        out, run, port = start_site("of_silent", 191, "numerical.timeout=1 s")
+        out, run, port = start_site("of_silent", 192, "numerical.timeout=1 s")
         c = ofc.Client(ofc.connect(port), "simapp")
         ofc.run_sdof(c, RECORD, 0.03, K, K, duration=1.0)
         # Silent from here on, the connection open.
@@ -211,7 +212,7 @@ class OpenFresco(unittest.TestCase):
         c.sock.close()
 
     def test_closed_connection_ends_the_test(self):
-        out, run, port = start_site("of_closed", 192)
+        out, run, port = start_site("of_closed", 193)
         c = ofc.Client(ofc.connect(port), "simapp")
         n = ofc.run_sdof(c, RECORD, 0.03, K, K, duration=1.0)
         c.sock.close()
@@ -221,18 +222,15 @@ class OpenFresco(unittest.TestCase):
         self.assertTrue(ev, output)
         self.assertIn(f"closed the connection after step {n}", ev[0]["message"])
         s = lib.summary(out)
-        self.assertTrue(s["completed"])
+        self.assertEqual(s["result"], "completed")
         self.assertEqual(s["steps_completed"], n + 2)
 
     def test_second_client_refused(self):
-        out, run, port = start_site("of_second", 193)
+        out, run, port = start_site("of_second", 194)
         c = ofc.Client(ofc.connect(port), "simapp")
         ofc.run_sdof(c, RECORD, 0.03, K, K, duration=0.2)
         intruder = ofc.connect(port)
-        intruder.sendall(ofc.struct.pack("<11i", 1, 1, 1, 0, 1, 0, 0, 0, 1, 0, 256))
-        with self.assertRaises(ofc.Closed):
-            ofc.recv_exact(intruder, 1)
-        intruder.close()
+        ofc.expect_closed(intruder, ofc.struct.pack("<11i", 1, 1, 1, 0, 1, 0, 0, 0, 1, 0, 256))
         # The first client goes on undisturbed.
         for i in range(20):
             c.trial([0.0], [0.0], [0.0], 1.0)
@@ -245,12 +243,9 @@ class OpenFresco(unittest.TestCase):
         self.assertIn("the site is busy with client 127.0.0.1:", ev[0]["message"])
 
     def test_foreign_address_refused(self):
-        out, run, port = start_site("of_foreign", 194, "numerical.allow=[127.0.0.2]")
+        out, run, port = start_site("of_foreign", 195, "numerical.allow=[127.0.0.2]")
         s = ofc.connect(port)  # from 127.0.0.1
-        s.sendall(ofc.struct.pack("<11i", 1, 1, 1, 0, 1, 0, 0, 0, 1, 0, 256))
-        with self.assertRaises(ofc.Closed):
-            ofc.recv_exact(s, 1)
-        s.close()
+        ofc.expect_closed(s, ofc.struct.pack("<11i", 1, 1, 1, 0, 1, 0, 0, 0, 1, 0, 256))
         c = ofc.Client(ofc.connect(port, source="127.0.0.2"), "simapp")
         for i in range(1, 20):
             c.trial([0.0], [0.0], [0.0], i / 1024)
@@ -264,7 +259,7 @@ class OpenFresco(unittest.TestCase):
         self.assertIn("127.0.0.1:", ev[0]["message"])
 
     def test_no_client_times_out_cleanly(self):
-        out, run, port = start_site("of_noclient", 195, "numerical.connect_timeout=2 s")
+        out, run, port = start_site("of_noclient", 179, "numerical.connect_timeout=2 s")
         rc, output = finish(run)
         self.assertNotEqual(rc, 0, output)
         self.assertIn("start the client now", output)
