@@ -154,33 +154,6 @@ const char* read_text(Read r) {
   return "?";
 }
 
-// The client's sizes against the mapping: what marths can answer.
-void check_against_mapping(const Sizes& s, int n, Protocol p) {
-  const char* who = p == Protocol::simapp ? "SimApp setup" : "actor setup";
-  if (s.ctrl[Resp::disp] != n) {
-    throw ProtocolError(kBadSetup, fmt::format("{}: the client's trial has {} displacements; numerical.dofs (or "
-                                               "transformation) maps {} DOF(s)",
-                                               who, s.ctrl[Resp::disp], n));
-  }
-  for (std::size_t i : {Resp::vel, Resp::accel}) {
-    if (s.ctrl[i] != 0 && s.ctrl[i] != n) {
-      throw ProtocolError(kBadSetup, fmt::format("{}: sizeCtrl {} = {}, expected 0 or {}", who,
-                                                 i == Resp::vel ? "vel" : "accel", s.ctrl[i], n));
-    }
-  }
-  if (s.ctrl[Resp::force] != 0) {
-    throw ProtocolError(kBadSetup, fmt::format("{}: sizeCtrl force = {}: force control is not offered, the box "
-                                               "follows displacements",
-                                               who, s.ctrl[Resp::force]));
-  }
-  for (std::size_t i = 0; i < 4; ++i) {
-    if (s.daq[i] != 0 && s.daq[i] != n) {
-      static const char* names[4] = {"disp", "vel", "accel", "force"};
-      throw ProtocolError(kBadSetup, fmt::format("{}: sizeDaq {} = {}, expected 0 or {}", who, names[i], s.daq[i], n));
-    }
-  }
-}
-
 int run(Node& node) {
   const TestDefinition& t = node.test();
   const auto& nc = t.numerical;
@@ -307,7 +280,7 @@ int run(Node& node) {
         const int data_size = decode_actor_setup(need(8 * kActorOpenSize, "actor setup (256 float64)"));
         sizes = decode_actor_sizes(need(40, "actor setup sizes (10 int32)"), data_size);
       }
-      check_against_mapping(sizes, n, proto);
+      check_sizes_for_mapping(sizes, n, proto);
       client = std::move(c);
     } catch (const ProtocolError& e) {
       node.event(marths_SEVERITY_ERROR, e.code(), fmt::format("client {}: {}; connection closed, nothing moved", client_name, e.what()));

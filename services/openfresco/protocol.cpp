@@ -126,6 +126,32 @@ void check_sizes(const Sizes& s, Protocol p) {
   }
 }
 
+void check_sizes_for_mapping(const Sizes& s, int n, Protocol p) {
+  const char* who = p == Protocol::simapp ? "SimApp setup" : "actor setup";
+  if (s.ctrl[Resp::disp] != n) {
+    throw ProtocolError(kBadSetup, fmt::format("{}: the client's trial has {} displacements; numerical.dofs (or "
+                                               "transformation) maps {} DOF(s)",
+                                               who, s.ctrl[Resp::disp], n));
+  }
+  for (std::size_t i : {Resp::vel, Resp::accel}) {
+    if (s.ctrl[i] != 0 && s.ctrl[i] != n) {
+      throw ProtocolError(kBadSetup, fmt::format("{}: sizeCtrl {} = {}, expected 0 or {}", who,
+                                                 i == Resp::vel ? "vel" : "accel", s.ctrl[i], n));
+    }
+  }
+  if (s.ctrl[Resp::force] != 0) {
+    throw ProtocolError(kBadSetup, fmt::format("{}: sizeCtrl force = {}: force control is not offered, the box "
+                                               "follows displacements",
+                                               who, s.ctrl[Resp::force]));
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    if (s.daq[i] != 0 && s.daq[i] != n) {
+      static const char* names[4] = {"disp", "vel", "accel", "force"};
+      throw ProtocolError(kBadSetup, fmt::format("{}: sizeDaq {} = {}, expected 0 or {}", who, names[i], s.daq[i], n));
+    }
+  }
+}
+
 Sizes decode_simapp_sizes(std::span<const std::uint8_t> bytes) {
   if (bytes.size() != 44) {
     throw ProtocolError(kWrongSize, fmt::format("SimApp setup: {} bytes, expected 44 (11 int32)", bytes.size()));

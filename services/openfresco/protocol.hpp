@@ -125,6 +125,10 @@ bool supported_version(double v) noexcept;
 // ---- both ----
 // Checks a setup's sizes (the SimApp decoder calls it; the actor's too).
 void check_sizes(const Sizes& s, Protocol p);
+// What the site can answer for a client of n mapped DOFs: n trial
+// displacements, velocities and accelerations 0 or n, no force control,
+// responses 0 or n. Throws bad_setup naming both counts.
+void check_sizes_for_mapping(const Sizes& s, int n, Protocol p);
 // One message of data_size float64. Throws wrong_size, non_finite (naming
 // the index), unknown_action (naming the code; for SimApp open and setup
 // come back as such and are to be ignored; for the actor they are

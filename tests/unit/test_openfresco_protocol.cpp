@@ -145,6 +145,17 @@ TEST(OpenFrescoProtocol, ActorOpenSetupAndStepping) {
   expect_error([&] { decode_message(f64s({1, 1, 2.8}, 8), s, Protocol::actor); }, kUnknownAction, "action 1 (open)");
 }
 
+TEST(OpenFrescoProtocol, SizesAgainstTheMapping) {
+  const Sizes one = decode_simapp_sizes(kGenericClientSizes);
+  EXPECT_NO_THROW(check_sizes_for_mapping(one, 1, Protocol::simapp));
+  expect_error([&] { check_sizes_for_mapping(one, 2, Protocol::simapp); }, kBadSetup,
+               "the client's trial has 1 displacements; numerical.dofs (or transformation) maps 2 DOF(s)");
+  const Sizes force_ctrl = decode_actor_sizes(i32s({1, 0, 0, 1, 0, 0, 0, 0, 1, 0}), 8);
+  expect_error([&] { check_sizes_for_mapping(force_ctrl, 1, Protocol::actor); }, kBadSetup, "force control");
+  const Sizes daq = decode_actor_sizes(i32s({2, 0, 0, 0, 0, 1, 0, 0, 2, 0}), 8);
+  expect_error([&] { check_sizes_for_mapping(daq, 2, Protocol::actor); }, kBadSetup, "sizeDaq disp = 1, expected 0 or 2");
+}
+
 TEST(OpenFrescoProtocol, EncodesRepliesPadded) {
   const double v[2] = {1.5, -2.0};
   EXPECT_EQ(encode_doubles(v, 4), f64s({1.5, -2.0}, 4));
