@@ -24,7 +24,7 @@ add_library(marths_core
 )
 add_library(marths::core ALIAS marths_core)
 target_include_directories(marths_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_core PUBLIC marths_lbcb yaml-cpp fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(marths_core PUBLIC marths_lbcb marths_udp yaml-cpp fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 marths_warnings(marths_core)
 
 # Excitation signals (multisine, chirp, noise) with FFTW: the excite service
@@ -41,3 +41,13 @@ add_library(marths::dds ALIAS marths_dds)
 target_include_directories(marths_dds PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_dds PUBLIC marths_core marths_idl CycloneDDS::ddsc CLI11::CLI11)
 marths_warnings(marths_dds)
+
+# The datagram layouts of a real-time target (common/udp/layout.hpp): pure
+# code, no sockets, no DDS; and the UDP socket the plant's udp backend and
+# marths-rig use.
+add_library(marths_udp_layout udp/layout.cpp)
+target_include_directories(marths_udp_layout PUBLIC ${PROJECT_SOURCE_DIR})
+marths_warnings(marths_udp_layout)
+add_library(marths_udp udp/socket.cpp)
+target_link_libraries(marths_udp PUBLIC marths_udp_layout)
+marths_warnings(marths_udp)

@@ -1,4 +1,6 @@
 #include "common/config.hpp"
+#include "common/udp/layout.hpp"
+#include "common/udp/socket.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -255,7 +257,18 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   const std::string model = [&] {
     const YAML::Node& r = root;
     const YAML::Node p = r["plant"];
-    return (p && p.IsMap() && p["model"] && p["model"].IsScalar()) ? p["model"].as<std::string>() : std::string("lbcb");
+    std::string m =
+        (p && p.IsMap() && p["model"] && p["model"].IsScalar()) ? p["model"].as<std::string>() : std::string("lbcb");
+    // A real-time target: its geometry is the box marths-rig emulates and
+    // the controller commands.
+    if (m == "udp") {
+      const YAML::Node u = p["udp"];
+      m = (u && u.IsMap() && u["kinematics"] && u["kinematics"].IsScalar()) ? u["kinematics"].as<std::string>()
+                                                                              : std::string("lbcb");
+      if (m != "axis") m = "lbcb";  // a wrong one is named where plant.udp is read
+
+    }
+    return m;
   }();
   const bool lbcb = model == "lbcb";
   {
@@ -300,7 +313,62 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
   }
   {
     Fields f = top.sub("plant");
-    t.plant.model = f.text("model", "lbcb", {"lbcb", "axis"});
+    const std::string written = f.text("model", "lbcb", {"lbcb", "axis", "udp"});
+    if (written == "udp") {
+      t.plant.backend = "udp";
+      Fields u = f.sub("udp");
+      t.plant.model = u.text("kinematics", "lbcb", {"lbcb", "axis"});
+      t.plant.udp.target = u.text("target", "");
+      if (t.plant.udp.target.empty()) u.fail(u.field("target"), "is required for plant.model udp (HOST:PORT of the real-time target)");
+      try {
+        (void)udp::parse_endpoint(t.plant.udp.target);
+      } catch (const std::invalid_argument& e) {
+        u.fail(u.field("target"), e.what(), u.raw("target"));
+      }
+      t.plant.udp.local_host = u.text("local_host", "0.0.0.0");
+      try {
+        if (t.plant.udp.local_host != "0.0.0.0") (void)udp::make_endpoint(t.plant.udp.local_host, 1);
+      } catch (const std::invalid_argument& e) {
+        u.fail(u.field("local_host"), e.what(), u.raw("local_host"));
+      }
+      t.plant.udp.local_port = static_cast<int>(u.integer("local_port", 0, 1, 65535));
+      if (t.plant.udp.local_port == 0) u.fail(u.field("local_port"), "is required for plant.model udp (1..65535)");
+      // A few control ticks: a lost target is noticed within them.
+      t.plant.udp.timeout_s = u.number("timeout", 8.0 / t.control_rate_hz, "time", 0.0, 60.0, true);
+      t.plant.udp.start_timeout_s = u.number("start_timeout", 0.0, "time", 0.0, 3600.0);
+      t.plant.udp.start_rig = u.boolean("start_rig", false);
+      t.plant.udp.rig_host = u.text("rig_host", "127.0.0.1");
+      t.plant.udp.start_tolerance = u.number("start_tolerance", 1e-3, "length", 0.0, 1.0, true);
+      {
+        Fields l = u.sub("layout");
+        auto names = [&](const std::string& key, std::vector<std::string> def) {
+          const YAML::Node n = l.raw(key);
+          if (!n) return def;
+          if (!n.IsSequence()) l.fail(l.field(key), "must be a list of field names", n);
+          std::vector<std::string> v;
+          for (std::size_t i = 0; i < n.size(); ++i) {
+            if (!n[i].IsScalar()) l.fail(fmt::format("{}[{}]", l.field(key), i), "must be a field name", n[i]);
+            v.push_back(n[i].as<std::string>());
+          }
+          return v;
+        };
+        t.plant.udp.command_fields = names("command", udp::default_command_fields());
+        t.plant.udp.scan_fields = names("scan", udp::default_scan_fields());
+        t.plant.udp.value_type = l.text("type", "float64", {"float64", "float32"});
+        t.plant.udp.byte_order = l.text("byte_order", "little", {"little", "big"});
+        try {
+          (void)udp::make_layout(t.plant.udp.command_fields, t.plant.udp.scan_fields, t.plant.udp.value_type,
+                                 t.plant.udp.byte_order);
+        } catch (const std::invalid_argument& e) {
+          l.fail(l.field(std::string(e.what()).rfind("scan", 0) == 0 ? "scan" : "command"), e.what());
+        }
+        l.finish();
+      }
+      u.finish();
+    } else {
+      t.plant.model = written;
+      if (f.has("udp")) f.fail(f.field("udp"), "applies to plant.model udp");
+    }
     {
       Fields a = f.sub("actuator");
       ActuatorConfig d;

@@ -160,9 +160,29 @@ struct TestDefinition {
   } controller;
 
   struct Plant {
-    // lbcb: the six-actuator box (paper 3.1); axis: one actuator per
-    // Cartesian DOF, aligned with it (a simpler emulator).
+    // The box's geometry: lbcb, the six-actuator box (paper 3.1); axis, one
+    // actuator per Cartesian DOF, aligned with it. With plant.model lbcb or
+    // axis the plant service emulates that box; with plant.model udp a
+    // real-time target is behind it (backend udp) and the geometry is
+    // plant.udp.kinematics. The rest of this section then describes the box
+    // marths-rig emulates (the pin file is the controller's nominal geometry
+    // either way).
     std::string model = "lbcb";
+    std::string backend = "emulator";  // emulator | udp
+    // plant.model udp: the target's address, the plant's port, the watchdog
+    // and the datagram layout (common/udp/layout.hpp).
+    struct Udp {
+      std::string target;           // HOST:PORT of the real-time target
+      std::string local_host = "0.0.0.0";  // where the plant binds
+      int local_port = 0;
+      double timeout_s = 0.0;       // watchdog: no valid scan for this long is a fault
+      double start_timeout_s = 0.0; // the first scan (default: qos.start_timeout)
+      bool start_rig = false;       // marths run starts marths-rig
+      std::string rig_host = "127.0.0.1";  // where marths-rig sends its scans from its side: the plant's host
+      double start_tolerance = 1e-3;  // m: the farthest a reported start stroke may be from rest
+      std::vector<std::string> command_fields, scan_fields;
+      std::string value_type = "float64", byte_order = "little";
+    } udp;
     std::array<ActuatorConfig, 6> actuator{};
     // axis model: per-DOF moving mass, damping and stiffness.
     Array6 mass{}, damping{}, stiffness{};

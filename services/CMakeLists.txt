@@ -37,14 +37,28 @@ target_include_directories(marths_plant_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_plant_model PUBLIC Eigen3::Eigen marths_lbcb PRIVATE fmt::fmt)
 marths_warnings(marths_plant_model)
 
-# The emulated box's parameters from a test definition.
-add_library(marths_plant_config plant/lbcb_config.cpp)
+# The emulated box's parameters from a test definition, and the emulator
+# behind the hardware interface (the plant's emulator backend and marths-rig).
+add_library(marths_plant_config plant/lbcb_config.cpp plant/emulator_hardware.cpp)
 target_link_libraries(marths_plant_config PUBLIC marths_core marths_plant_model)
 marths_warnings(marths_plant_config)
 
+# The udp backend: a real-time target behind the hardware interface.
+add_library(marths_plant_udp plant/udp_hardware.cpp)
+target_include_directories(marths_plant_udp PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_plant_udp PUBLIC marths_core marths_udp)
+marths_warnings(marths_plant_udp)
+
 add_executable(marths-plant plant/plant_node.cpp)
-target_link_libraries(marths-plant PRIVATE marths_dds marths_plant_model marths_plant_config)
+target_link_libraries(marths-plant PRIVATE marths_dds marths_plant_model marths_plant_config marths_plant_udp)
 marths_warnings(marths-plant)
+
+# ---- rig: the emulator as a real-time target behind UDP ----------------------
+# Not a process of the loop: it stands where a lab's Speedgoat or dSPACE
+# target stands, so it runs the plant's emulator, and speaks only UDP.
+add_executable(marths-rig rig/rig_node.cpp)
+target_link_libraries(marths-rig PRIVATE marths_plant_config marths_udp CLI11::CLI11)
+marths_warnings(marths-rig)
 
 # ---- controller ------------------------------------------------------------
 # Compensator design (paper 3.3 iv): the feedforward inverse of marths
@@ -111,6 +125,6 @@ target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}
   MARTHS_SYSID_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py")
 marths_warnings(marths)
 
-install(TARGETS marths marths-numsub marths-controller marths-plant marths-recorder marths-excite RUNTIME DESTINATION bin)
+install(TARGETS marths marths-numsub marths-controller marths-plant marths-rig marths-recorder marths-excite RUNTIME DESTINATION bin)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/report.py ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py
   DESTINATION share/marths)

@@ -46,6 +46,15 @@ target_link_libraries(test_controller_alloc PRIVATE marths_controller_model mart
 marths_test(test_plant_alloc unit unit/test_plant_alloc.cpp unit/alloc_counter.cpp)
 target_link_libraries(test_plant_alloc PRIVATE marths_plant_model)
 
+# The datagram layouts of a real-time target against hand-written bytes.
+marths_test(test_udp_layout unit unit/test_udp_layout.cpp)
+target_link_libraries(test_udp_layout PRIVATE marths_udp_layout)
+
+# The plant's hardware interface: the emulator step for step against its
+# models, the udp backend against a target played on loopback.
+marths_test(test_plant_hardware unit unit/test_plant_hardware.cpp unit/alloc_counter.cpp)
+target_link_libraries(test_plant_hardware PRIVATE marths_plant_config marths_plant_udp)
+
 marths_test(test_rt_loop unit unit/test_rt_loop.cpp)
 target_link_libraries(test_rt_loop PRIVATE marths_core)
 
@@ -89,6 +98,12 @@ marths_test(test_lbcb_plant unit unit/test_lbcb_plant.cpp)
 target_link_libraries(test_lbcb_plant PRIVATE marths_plant_model)
 
 # Benchmarks (not tests): build with the project, run by hand.
+# The UDP hop to a real-time target (scripts/bench_udp.sh).
+add_executable(bench_udp bench/bench_udp.cpp)
+target_link_libraries(bench_udp PRIVATE marths_core marths_udp CLI11::CLI11)
+set_target_properties(bench_udp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+marths_warnings(bench_udp)
+
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(bench_kinematics bench/bench_kinematics.cpp)
@@ -228,7 +243,7 @@ marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_
 # The layout's rules: what the loop's processes include and link, and that a
 # pure unit test links no DDS.
 set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
-  test_lbcb_kinematics test_controller_model)
+  test_lbcb_kinematics test_controller_model test_udp_layout)
 set(pure_files "")
 foreach(t ${MARTHS_PURE_TESTS})
   list(APPEND pure_files $<TARGET_FILE:${t}>)
@@ -244,3 +259,12 @@ target_link_libraries(test_formats PRIVATE marths_core)
 # marths design --check: its exit code (the command's code, without DDS).
 marths_test(test_design_check unit unit/test_design_check.cpp ${PROJECT_SOURCE_DIR}/services/marths/design_cmd.cpp)
 target_link_libraries(test_design_check PRIVATE marths_design marths_sysid marths_plant_config)
+
+# The physical end over UDP: plant.model udp and marths-rig on loopback
+# (domains 180..185): the paper example against the in-process emulator, the
+# rig killed mid-test, a foreign sender, the target's own status.
+foreach(name test_udp_matches_the_in_process_emulator test_rig_killed_holds_and_ramps
+    test_foreign_sender_is_refused_and_moves_nothing test_target_status_stops_the_test)
+  marths_py_test(integration/test_rig.py Rig.${name} dds 400)
+endforeach()
+add_dependencies(marths_py_test_deps marths-rig)

@@ -41,6 +41,13 @@ int calibrate(const CalibrateOptions& o) {
     throw ConfigError(fmt::format("{}: plant.model is '{}': calibration is for the lbcb model", t.file.string(),
                                   t.plant.model));
   }
+  if (t.plant.backend != "emulator") {
+    // This calibration drives the emulated box in this process and reads its
+    // true pose as the reference; a real target offers neither.
+    throw ConfigError(fmt::format("{}: plant.model is '{}': marths calibrate drives the emulated box in process, "
+                                  "not a real-time target",
+                                  t.file.string(), t.plant.backend));
+  }
   std::filesystem::create_directories(o.out);
   // Quasi-static: the box at the control rate, driven slowly.
   plant::LbcbPlant box(plant::lbcb_params_from(t), 1.0 / t.control_rate_hz);

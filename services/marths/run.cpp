@@ -145,6 +145,21 @@ int run(const RunOptions& o) {
       monitor = spawn("monitor", a, out_abs / "monitor.log", so);
     }
   }
+  // plant.udp.start_rig: marths-rig stands where the real-time target would
+  // (on the plant's host with a hosts file), started before the plant looks
+  // for its first scan; like the monitor it is no service of the loop, and is
+  // stopped when the run ends.
+  std::optional<Child> rig;
+  if (t.plant.backend == "udp" && t.plant.udp.start_rig) {
+    SpawnOptions so;
+    if (dep) {
+      const Host& h = dep->host_of("plant");
+      so.prefix = h.exec;
+      so.remote_shell = h.remote_shell;
+      so.bin_dir = h.bin_dir;
+    }
+    rig = spawn("rig", {"--test", resolved.string(), "--mode", o.mode}, out_abs / "rig.log", so);
+  }
   std::vector<Child> children;
   for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
     auto [a, so] = placement(s, args);
@@ -438,6 +453,19 @@ int run(const RunOptions& o) {
     if (monitor->running) kill(monitor->pid, SIGKILL);
     while (monitor->running) {
       reap_one(*monitor);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  if (rig) {
+    reap_one(*rig);
+    if (rig->running) kill(rig->pid, SIGTERM);
+    for (int i = 0; i < 150 && rig->running; ++i) {
+      reap_one(*rig);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (rig->running) kill(rig->pid, SIGKILL);
+    while (rig->running) {
+      reap_one(*rig);
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }

@@ -1,6 +1,10 @@
-// plant: the emulated loading assembly behind DDS. It answers each
-// ActuatorCommand with a DaqSample, as the lab's DAQ bridge will.
-//   lockstep: one plant step per command, so the run is deterministic;
+// plant: the physical end of the loop behind DDS. It answers each
+// ActuatorCommand with a DaqSample through its hardware interface
+// (hardware_interface.hpp): the emulator (plant.model lbcb or axis,
+// emulator_hardware.hpp) or a real-time target over UDP (plant.model udp,
+// udp_hardware.hpp); the node drives only the interface and cannot tell
+// them apart.
+//   lockstep: one write and one read per command, so the run is deterministic;
 //   realtime: its own clock at the control rate, half a period after the
 //             controller's; each tick applies the newest command (a late one
 //             means the previous is held, as a servo-controller does).
@@ -9,10 +13,16 @@
 // A command of another test definition or with a non-finite stroke is
 // refused (the last good one is held) and reported at once; when the
 // controller's liveliness lease expires the plant says so and holds, as a
-// servo-controller does, until qos.step_timeout has passed.
+// servo-controller does, until qos.step_timeout has passed. When the
+// hardware faults and has no scan any more (a lost or interlocked target) the
+// plant publishes nothing more, goes on writing at the control rate while
+// the interface holds and ramps to rest, and stops: the controller sees its
+// plant gone.
 #include <atomic>
 #include <cmath>
-#include <type_traits>
+#include <memory>
+#include <mutex>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -21,9 +31,9 @@
 #include "common/dds/node.hpp"
 #include "common/dds/security.hpp"
 #include "common/lbcb_geometry.hpp"
-#include "services/plant/lbcb_config.hpp"
-#include "services/plant/lbcb_plant.hpp"
-#include "services/plant/plant_model.hpp"
+#include "services/plant/emulator_hardware.hpp"
+#include "services/plant/hardware_interface.hpp"
+#include "services/plant/udp_hardware.hpp"
 #include "services/plant/uncertainty.hpp"
 
 namespace marths::plant {
@@ -38,42 +48,22 @@ std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
   return a;
 }
 
-PlantParams params_from(const TestDefinition& t) {
-  PlantParams p;
-  for (int i = 0; i < 6; ++i) {
-    const ActuatorConfig& a = t.plant.actuator[i];
-    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
-    p.specimen[i] = {t.plant.mass[i], t.plant.damping[i], t.plant.stiffness[i]};
-    p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
-    p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
-    p.ext[i] = {t.plant.ext.range[i], t.plant.ext.noise_std[i], t.plant.ext.bits};
-  }
-  p.seed = t.plant.seed;
-  if (t.plant.uncertainty) {  // as lbcb_params_from does for the box
-    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
-    apply_uncertainty(d, p.actuator);
-    for (SpecimenParams& s : p.specimen) s.stiffness *= d.stiffness_factor;
-  }
-  return p;
+// The component behind the plant, constructed (its description checked) and
+// configured: what may fail fails here, before anything is matched.
+std::unique_ptr<HardwareInterface> make_hardware(const TestDefinition& t, Mode mode) {
+  std::unique_ptr<HardwareInterface> hw;
+  if (t.plant.backend == "udp") hw = std::make_unique<UdpHardware>(t, mode == Mode::lockstep);
+  else hw = make_emulator(t);
+  hw->configure();
+  return hw;
 }
 
-AxisPlant make_model(const TestDefinition& t, const AxisPlant*) {
-  return AxisPlant(params_from(t), 1.0 / t.control_rate_hz);
-}
-LbcbPlant make_model(const TestDefinition& t, const LbcbPlant*) {
-  return LbcbPlant(lbcb_params_from(t), 1.0 / t.control_rate_hz);
-}
-
-// Model: AxisPlant or LbcbPlant, both with real-time safe step and measure.
-template <typename Model>
 class PlantNode {
-  static constexpr bool kHasInterlock = std::is_same_v<Model, LbcbPlant>;
-
  public:
   explicit PlantNode(Node& node)
       : node_(node),
         t_(node.test()),
-        plant_(make_model(t_, static_cast<const Model*>(nullptr))),
+        hw_(make_hardware(t_, node.mode())),
         daq_writer_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
         command_reader_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         state_reader_(node.participant(), node.state_topic, qos::state(t_.name)),
@@ -87,35 +77,53 @@ class PlantNode {
     timeout_ns_ = static_cast<std::int64_t>(t_.qos.step_timeout_s * 1e9);
   }
 
-  ~PlantNode() { node_.stop_status(); }
+  ~PlantNode() {
+    node_.stop_status();
+    hw_->deactivate();
+  }
 
   int run() {
-    node_.set_status_hook([this] { report_refusals(); });
+    node_.log(hw_->describe());
+    node_.set_status_hook([this] {
+      report_refusals();
+      report_hardware();
+    });
     node_.set_progress_unit("command ticks applied");
     node_.start_status();
+    // The first scan (the start position) before anything is matched: a
+    // target that is not there, or not at rest, stops the test before it starts.
+    try {
+      hw_->activate();
+    } catch (const std::exception& e) {
+      node_.event(marths_SEVERITY_FATAL, "hardware", e.what());
+      node_.finish(marths_SERVICE_FAILED, {});
+      return 2;
+    }
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
       node_.finish(marths_SERVICE_FAILED, {});
       return 2;
     }
-    if (t_.plant.uncertainty) {
+    if (t_.plant.uncertainty && t_.plant.backend == "emulator") {
       // What this plant drew: an Event (recorded, and logged).
       const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_)));
       node_.event(marths_SEVERITY_INFO, "plant_uncertainty", drew);
     }
     publish_scan();  // the rest state, before any command (command_tick 0)
+    const auto period = static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz));
     if (node_.mode() == Mode::lockstep) {
-      run_lockstep();
+      if (!no_scan_) run_lockstep();
     } else {
       for (const std::string& w : rt::configure_current_thread(
                {t_.realtime.priority, t_.realtime.plant_cpu, t_.realtime.lock_memory})) {
         node_.event(marths_SEVERITY_WARNING, "realtime", w);
       }
-      const auto period = static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz));
-      rt::PeriodicLoop loop(period, period / 2);
-      node_.watch_loop(loop);
+      // A member: the status thread reads the loop's figures until report().
+      loop_.emplace(period, period / 2);
+      node_.watch_loop(*loop_);
       last_command_ns_ = monotonic_ns();
-      loop.run([this](std::uint64_t cycle) noexcept { return tick_realtime(cycle); });
+      if (!no_scan_) loop_->run([this](std::uint64_t cycle) noexcept { return tick_realtime(cycle); });
     }
+    if (no_scan_) drive_to_rest(period);
     return report();
   }
 
@@ -128,10 +136,11 @@ class PlantNode {
         if (cmd_.site != t_.site) continue;
         got = true;
         apply(cmd_);
+        if (no_scan_) return;
       }
       if (got) {
         last = monotonic_ns();
-        report_interlock();
+        report_hardware();
         if (ramp_finished()) return;
         continue;
       }
@@ -154,8 +163,9 @@ class PlantNode {
     }
     if (fresh) last_command_ns_ = monotonic_ns();
     else if (applied_tick_ > 0) ++held_ticks_;
-    plant_.step(held_strokes_);
+    write_held();
     publish_scan();
+    if (no_scan_) return false;
     if ((cycle & 63) == 63 && (finished() || ramp_finished())) return false;
     if ((cycle & 63) == 31) check_controller();
     if (monotonic_ns() - last_command_ns_ > timeout_ns_) {
@@ -165,9 +175,40 @@ class PlantNode {
     return true;
   }
 
+  // The hardware has no scan any more: nothing more is published, and the
+  // interface holds and ramps to rest by itself at the control rate. Bounded:
+  // a ramp that would not end (it always does) stops after 10 minutes.
+  void drive_to_rest(std::int64_t period) {
+    node_.set_state(marths_SERVICE_HELD);
+    report_hardware();
+    rt::PeriodicLoop loop(period, period / 2);
+    const auto limit = static_cast<std::uint64_t>(600.0 * t_.control_rate_hz);
+    loop.run([this, limit](std::uint64_t cycle) noexcept {
+      write_held();
+      return !hw_->at_rest() && cycle < limit;
+    });
+    report_hardware();
+  }
+
+  void write_held() noexcept {
+    HardwareCommand c;
+    c.tick = applied_tick_;
+    c.stroke_cmd = held_strokes_;
+    (void)hw_->write(c);
+  }
+
   // Real-time safe: the report is the status thread's.
   void check_controller() noexcept {
     if (applied_tick_ > 0 && command_reader_.alive_writers() == 0) controller_gone_.store(true);
+  }
+
+  // Status thread (and the loop's thread in lockstep, between commands): the
+  // hardware's own Events, published by one thread at a time.
+  void report_hardware() {
+    std::lock_guard lock(hw_report_mutex_);
+    hw_->report([this](int severity, const std::string& code, const std::string& message) {
+      node_.event(static_cast<marths_EventSeverity>(severity), code, message, applied_tick_);
+    });
   }
 
   // Status thread: what the loop refused or noticed, as Events at once.
@@ -226,54 +267,24 @@ class PlantNode {
 
   void apply(const marths_ActuatorCommand& c) noexcept {
     note_command(c);
-    plant_.step(held_strokes_);
+    write_held();
     publish_scan();
   }
 
-  // Real-time side: the first trip is copied and flagged; the Event is
-  // published outside the loop (report_interlock) since that allocates.
-  void note_interlock() noexcept {
-    if constexpr (kHasInterlock) {
-      if (plant_.interlock().tripped && !trip_flag_.load(std::memory_order_relaxed)) {
-        trip_ = plant_.interlock();
-        trip_flag_.store(true, std::memory_order_release);
-      }
-    }
-  }
-
-  void report_interlock() {
-    if (!trip_flag_.load(std::memory_order_acquire) || trip_reported_) return;
-    trip_reported_ = true;
-    if constexpr (kHasInterlock) {
-      static const char* kLeg[6] = {"X1", "X2", "Y1", "Z1", "Z2", "Z3"};
-      static const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
-      const bool per_leg = trip_.reason == InterlockReason::kCommandStroke ||
-                           trip_.reason == InterlockReason::kStroke ||
-                           trip_.reason == InterlockReason::kCommandNotFinite;
-      const char* where = trip_.index < 0 ? "-" : (per_leg ? kLeg[trip_.index] : kDof[trip_.index]);
-      node_.event(marths_SEVERITY_FATAL, "interlock",
-                  fmt::format("plant interlock at scan {}: {} on {}: {:.6g} past limit {:.6g}; holding, then "
-                              "ramping to rest",
-                              trip_.step, to_string(trip_.reason), where, trip_.value, trip_.limit),
-                  applied_tick_);
-    }
-  }
-
-  bool ramp_finished() const noexcept {
-    if constexpr (kHasInterlock) return plant_.interlock().tripped && plant_.interlock().at_rest;
-    return false;
-  }
+  bool ramp_finished() const noexcept { return hw_->faulted() && hw_->at_rest(); }
 
   void publish_scan() noexcept {
-    note_interlock();
-    plant_.measure(reading_);
-    daq_.tick = scan_++;
-    daq_.command_tick = applied_tick_;
+    if (hw_->read(scan_) != HardwareResult::ok) {
+      no_scan_ = true;  // nothing measured: nothing published
+      return;
+    }
+    daq_.tick = scan_count_++;
+    daq_.command_tick = scan_.command_tick;
     daq_.command_send_time_ns = applied_send_ns_;
     for (int i = 0; i < 6; ++i) {
-      daq_.stroke[i] = reading_.stroke[i];
-      daq_.force[i] = reading_.force[i];
-      daq_.ext[i] = reading_.ext[i];
+      daq_.stroke[i] = scan_.stroke[i];
+      daq_.force[i] = scan_.force[i];
+      daq_.ext[i] = scan_.ext[i];
     }
     daq_.send_time_ns = wall_ns();
     if (daq_writer_.write(daq_)) daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
@@ -293,9 +304,10 @@ class PlantNode {
   }
 
   int report() {
-    report_interlock();
+    report_hardware();
     node_.stop_status();
     report_refusals();
+    report_hardware();
     if (held_ticks_ > 0) {
       node_.event(marths_SEVERITY_INFO, "held_ticks",
                   fmt::format("{} plant ticks held the previous command (no new command in time)", held_ticks_));
@@ -305,7 +317,7 @@ class PlantNode {
                   fmt::format("no ActuatorCommand for {:g} s: holding the last command and stopping",
                               t_.qos.step_timeout_s));
     }
-    const bool ok = !lost_ && !trip_flag_.load() && done_phase_ == marths_PHASE_DONE;
+    const bool ok = !lost_ && !hw_->faulted() && done_phase_ == marths_PHASE_DONE;
     node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_});
     daq_writer_.unregister(daq_);
     return ok ? 0 : 3;
@@ -313,7 +325,7 @@ class PlantNode {
 
   Node& node_;
   const TestDefinition& t_;
-  Model plant_;
+  std::unique_ptr<HardwareInterface> hw_;
   dds::Writer<marths_DaqSample> daq_writer_;
   dds::Reader<marths_ActuatorCommand> command_reader_;
   dds::Reader<marths_TestState> state_reader_;
@@ -323,29 +335,26 @@ class PlantNode {
 
   marths_ActuatorCommand cmd_{};
   marths_DaqSample daq_{};
-  DaqReading reading_{};
+  HardwareScan scan_{};
   Vec6 held_strokes_{};
-  std::uint64_t scan_ = 0, applied_tick_ = 0, held_ticks_ = 0;
+  std::uint64_t scan_count_ = 0, applied_tick_ = 0, held_ticks_ = 0;
   std::atomic<std::uint64_t> rejected_{0}, rejected_tick_{0}, foreign_{0}, foreign_hash_{0};
   std::atomic<bool> controller_gone_{false};
   std::uint64_t reported_rejected_ = 0, reported_foreign_ = 0;
   bool reported_gone_ = false;
   std::int64_t applied_send_ns_ = 0, last_command_ns_ = 0, timeout_ns_ = 0;
   int done_phase_ = 0;
-  bool lost_ = false;
-  std::atomic<bool> trip_flag_{false};
-  bool trip_reported_ = false;
-  InterlockStatus trip_{};
+  bool lost_ = false, no_scan_ = false;
+  std::mutex hw_report_mutex_;
+  std::optional<rt::PeriodicLoop> loop_;
 };
 
 }  // namespace
 }  // namespace marths::plant
 
 int main(int argc, char** argv) {
-  return marths::service_main(argc, argv, "plant", "marths-plant: emulated servo-hydraulic actuators, specimen and DAQ",
-                              [](marths::Node& node) {
-                                if (node.test().plant.model == "axis")
-                                  return marths::plant::PlantNode<marths::plant::AxisPlant>(node).run();
-                                return marths::plant::PlantNode<marths::plant::LbcbPlant>(node).run();
-                              });
+  return marths::service_main(argc, argv, "plant",
+                              "marths-plant: the physical end (emulated servo-hydraulic actuators, specimen and DAQ, "
+                              "or a real-time target over UDP)",
+                              [](marths::Node& node) { return marths::plant::PlantNode(node).run(); });
 }

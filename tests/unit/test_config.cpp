@@ -209,6 +209,61 @@ TEST(Config, BadValuesNameFieldAndValue) {
   EXPECT_NE(e.find("key.path=value"), std::string::npos) << e;
 }
 
+const std::filesystem::path kUdpExample =
+    std::filesystem::path(MARTHS_SOURCE_DIR) / "deploy/examples/paper-sdof-udp.yaml";
+
+TEST(Config, UdpBackendKeepsTheBoxGeometry) {
+  const TestDefinition t = load_test(kUdpExample);
+  EXPECT_EQ(t.plant.backend, "udp");
+  EXPECT_EQ(t.plant.model, "lbcb");  // plant.udp.kinematics: what the controller commands
+  EXPECT_EQ(t.plant.udp.target, "127.0.0.1:25410");
+  EXPECT_EQ(t.plant.udp.local_port, 25411);
+  EXPECT_DOUBLE_EQ(t.plant.udp.timeout_s, 0.2);
+  EXPECT_TRUE(t.plant.udp.start_rig);
+  EXPECT_EQ(t.plant.udp.scan_fields.size(), 20u);
+  EXPECT_FALSE(t.plant.lbcb.pins.empty());
+  // The emulators are unchanged.
+  EXPECT_EQ(load_test(kExample).plant.backend, "emulator");
+}
+
+TEST(Config, UdpFieldsAreCheckedByName) {
+  std::string e = error_of(kUdpExample, {"plant.udp.target=10.0.0.5"});
+  EXPECT_NE(e.find("plant.udp.target"), std::string::npos) << e;
+  EXPECT_NE(e.find("HOST:PORT"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.target=10.0.0.5:70000"});
+  EXPECT_NE(e.find("70000"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.local_port=0"});
+  EXPECT_NE(e.find("plant.udp.local_port"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.kinematics=hexapod"});
+  EXPECT_NE(e.find("plant.udp.kinematics"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.timeout=-1 ms"});
+  EXPECT_NE(e.find("plant.udp.timeout"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.layout.type=int16"});
+  EXPECT_NE(e.find("plant.udp.layout.type"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.layout.scan=[command_tick, stroke_0, status]"});
+  EXPECT_NE(e.find("plant.udp.layout.scan"), std::string::npos) << e;
+  EXPECT_NE(e.find("'stroke_1' is missing"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.layout.command=[tick, tick, stroke_cmd_0]"});
+  EXPECT_NE(e.find("plant.udp.layout.command"), std::string::npos) << e;
+  EXPECT_NE(e.find("given twice"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.porty=3"});
+  EXPECT_NE(e.find("plant.udp.porty"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.udp.target=127.0.0.1:1"});
+  EXPECT_NE(e.find("applies to plant.model udp"), std::string::npos) << e;
+  e = error_of(kUdpExample, {"plant.udp.target="});
+  EXPECT_NE(e.find("plant.udp.target"), std::string::npos) << e;
+}
+
+TEST(Config, UdpWatchdogDefaultsToAFewTicks) {
+  TempYaml y(minimal("rates: {simulation: 1024 Hz, control: 2048 Hz}\n"
+                     "plant: {model: udp, udp: {target: '127.0.0.1:5000', local_port: 5001, kinematics: axis}}\n"));
+  const TestDefinition t = load_test(y.path());
+  EXPECT_EQ(t.plant.model, "axis");
+  EXPECT_DOUBLE_EQ(t.plant.udp.timeout_s, 8.0 / 2048.0);
+  EXPECT_EQ(t.plant.udp.value_type, "float64");
+  EXPECT_EQ(t.plant.udp.byte_order, "little");
+}
+
 TEST(Config, NonFiniteAndWrongKindOfUnitNameFieldAndValue) {
   std::string e = error_of(kExample, {"structure.stiffness=nan N/mm"});
   EXPECT_NE(e.find("structure.stiffness"), std::string::npos) << e;
