@@ -93,7 +93,7 @@ class Rig(unittest.TestCase):
         proc = subprocess.Popen(udp_args(out, 182, base, duration=8), stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
         pid = lib.wait_for_child(proc, "marths-rig")
-        lib.wait_for_step(out, proc, 1000)
+        lib.wait_for_step(out, proc, 3000)  # moving by then (about 2.5 mm)
         os.kill(pid, signal.SIGKILL)
         # Stand where the target was (its port is free once it is dead) and
         # take what the plant sends: the hold and the ramp.
@@ -147,7 +147,7 @@ class Rig(unittest.TestCase):
         # It started from the last command the controller gave (a hold, then the ramp).
         last_cmd = rec["ActuatorCommand"]["stroke_cmd"][-1]
         self.assertLess(np.abs(strokes[0] - last_cmd).max(), RAMP_V * DT * len(got))
-        self.assertGreater(np.abs(last_cmd).max(), 1e-4, "the rig was moving when it died")
+        self.assertGreater(np.abs(last_cmd).max(), 5e-4, "the rig was away from rest when it died")
 
     def test_foreign_sender_is_refused_and_moves_nothing(self):
         base = 25428
@@ -189,7 +189,9 @@ class Rig(unittest.TestCase):
         rig_args = [RIG, "--test", UDP_EXAMPLE, "--mode", "lockstep", "--drill-status", "7", "--drill-at", "4000"]
         for x in sets:
             rig_args += ["--set", x]
-        with open(os.path.join(lib.fresh_dir("rig_status_rig"), "rig.log"), "w") as log:
+        rig_dir = lib.fresh_dir("rig_status_rig")
+        os.makedirs(rig_dir)
+        with open(os.path.join(rig_dir, "rig.log"), "w") as log:
             rig = subprocess.Popen(rig_args, stdout=log, stderr=subprocess.STDOUT)
             try:
                 r = run(udp_args(out, 185, base, "plant.udp.start_rig=false"))
