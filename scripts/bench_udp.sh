@@ -2,7 +2,8 @@
 # The cost of the UDP hop to a real-time target: the command -> scan round
 # trip through marths-rig (lockstep: it answers each command at once, so the
 # figure is the hop plus one emulator step; realtime: its own clock, so the
-# figure includes the wait for its next tick) against a bare UDP echo on the
+# figure includes the wait for its next tick, the plant sending half a period
+# after it, as the plant node does) against a bare UDP echo on the
 # same machine, in one invocation, at 2048 and 4096 Hz. Pinned to CPU 1 at
 # SCHED_FIFO 80 where allowed (as the plant). Prints one line per run.
 # Usage: scripts/bench_udp.sh [round trips per run, default 20000]
@@ -30,8 +31,10 @@ for rate in 2048 4096; do
       > "$out/rig_${mode}_$rate.log" 2>&1 &
     rig_pid=$!
     sleep 0.3
+    stream=()
+    [ "$mode" = realtime ] && stream=(--stream)
     printf '%s: ' "$mode" | tee "$out/rig_${mode}_$rate.txt"
-    "$bin/bench_udp" ping --rig --target "127.0.0.1:$port" --local-port $((port + 1)) --rate "$rate" \
+    "$bin/bench_udp" ping --rig "${stream[@]}" --target "127.0.0.1:$port" --local-port $((port + 1)) --rate "$rate" \
       --count "$count" | tee -a "$out/rig_${mode}_$rate.txt"
     stop "$rig_pid"
   done

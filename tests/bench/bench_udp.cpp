@@ -3,9 +3,13 @@
 // the same invocation) or through marths-rig speaking the protocol of
 // plant.model udp. scripts/bench_udp.sh runs both at 2048 and 4096 Hz.
 //   bench_udp echo --port P
-//   bench_udp ping --target HOST:PORT --local-port P --rate HZ --count N [--rig]
+//   bench_udp ping --target HOST:PORT --local-port P --rate HZ --count N [--rig [--stream]]
 // Prints one line: p50/p99/max of the round trip in microseconds, and the
-// number of commands without an answer within 100 ms.
+// number of commands without an answer within 100 ms. Against a target on
+// its own clock (--stream, marths-rig in realtime) nothing waits, as in the
+// plant: each tick, half a period after the target's, takes the scans that
+// came and sends the next command; a command's round trip ends at the first
+// scan that echoes it.
 #include <signal.h>
 
 #include <algorithm>
@@ -40,7 +44,7 @@ int echo(int port) {
   return 0;
 }
 
-int ping(const std::string& target, int local_port, double rate, long count, bool rig) {
+int ping(const std::string& target, int local_port, double rate, long count, bool rig, bool stream) {
   using namespace marths;
   const udp::Layout layout = udp::default_layout();
   const udp::Endpoint to = udp::parse_endpoint(target);
@@ -72,9 +76,29 @@ int ping(const std::string& target, int local_port, double rate, long count, boo
   std::vector<std::int64_t> rtt;
   rtt.reserve(static_cast<std::size_t>(count));
   long lost = 0;
-  rt::PeriodicLoop loop(static_cast<std::int64_t>(1e9 / rate), 0);
+  const auto period = static_cast<std::int64_t>(1e9 / rate);
+  std::vector<std::int64_t> sent(static_cast<std::size_t>(count) + 2, 0);
+  std::uint64_t answered_up_to = 0;
+  rt::PeriodicLoop loop(period, stream ? period / 2 : 0);
   loop.run([&](std::uint64_t cycle) noexcept {
     if (g_stop || static_cast<long>(cycle) >= count) return false;
+    if (stream) {
+      udp::Endpoint from;
+      long m;
+      const std::int64_t now = monotonic_ns();
+      while ((m = s.receive(rx, sizeof rx, from)) >= 0) {
+        if (udp::decode_scan(layout, rx, static_cast<std::size_t>(m), last_tick, c.tick, scan).refusal !=
+            udp::Refusal::none)
+          continue;
+        last_tick = scan.command_tick;
+        for (; answered_up_to < scan.command_tick; ++answered_up_to) rtt.push_back(now - sent[answered_up_to + 1]);
+      }
+      c.tick = cycle + 1;
+      const std::size_t n = udp::encode_command(layout, c, tx, sizeof tx);
+      sent[c.tick] = monotonic_ns();
+      (void)s.send(to, tx, n);
+      return true;
+    }
     c.tick = cycle + 1;
     const std::size_t n = udp::encode_command(layout, c, tx, sizeof tx);
     const std::int64_t t0 = monotonic_ns();
@@ -106,6 +130,7 @@ int ping(const std::string& target, int local_port, double rate, long count, boo
     }
     return true;
   });
+  if (stream) lost = count - static_cast<long>(rtt.size());
   std::sort(rtt.begin(), rtt.end());
   auto q = [&](double p) {
     return rtt.empty() ? 0.0 : static_cast<double>(rtt[std::min(rtt.size() - 1, static_cast<std::size_t>(p * static_cast<double>(rtt.size())))]) / 1e3;
@@ -125,7 +150,7 @@ int main(int argc, char** argv) {
   std::string target;
   double rate = 4096;
   long count = 20000;
-  bool rig = false;
+  bool rig = false, stream = false;
   auto* e = app.add_subcommand("echo", "answer every datagram with 160 bytes");
   e->add_option("--port", port)->required();
   auto* p = app.add_subcommand("ping", "send commands at a rate and time the answers");
@@ -134,13 +159,14 @@ int main(int argc, char** argv) {
   p->add_option("--rate", rate);
   p->add_option("--count", count);
   p->add_flag("--rig", rig, "speak the plant's protocol (marths-rig)");
+  p->add_flag("--stream", stream, "with --rig: the target keeps its own clock; never wait for a scan");
   CLI11_PARSE(app, argc, argv);
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   try {
     for (const std::string& w : marths::rt::configure_current_thread({80, 1, true})) fmt::print("bench_udp: {}\n", w);
     if (*e) return echo(port);
-    return ping(target, local_port, rate, count, rig);
+    return ping(target, local_port, rate, count, rig || stream, stream);
   } catch (const std::exception& ex) {
     fmt::print(stderr, "bench_udp: {}\n", ex.what());
     return 2;
