@@ -267,6 +267,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     // the model's delay (services/controller/baseline_compensator.hpp).
     t.controller.compensation = f.text("compensation", "none", {"none", "feedforward", "ff+fb", "extrapolation"});
     t.controller.derivative_lowpass_hz = f.number("derivative_lowpass", 0.0, "frequency", 0.0, 1e4);
+    t.controller.feedforward = f.boolean("feedforward", true);
+    t.controller.feedback_gain_scale = f.number("feedback_gain_scale", 1.0, "number", 0.0, 1.0);
+    t.controller.feedback_authority = f.number("feedback_authority", 1.0, "number", 0.0, 1.0);
     t.controller.model = f.path("model", base, "", false);
     if (t.controller.compensation != "none" && t.controller.model.empty()) {
       f.fail(f.field("compensation"),

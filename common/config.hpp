@@ -136,6 +136,12 @@ struct TestDefinition {
     std::filesystem::path calibration;  // marths calibrate's file; empty: nominal geometry
     std::filesystem::path model;        // marths design's file or marths sysid's model.json
     double derivative_lowpass_hz = 0.0;  // low-pass of the target's a and j in the compensator (0: off)
+    // Tunable while the test runs (services/controller/parameters.hpp):
+    // the feedforward's on/off (at rest), the feedback's gain scale and its
+    // authority, a fraction of the design's limit (both 0..1, any time).
+    bool feedforward = true;
+    double feedback_gain_scale = 1.0;
+    double feedback_authority = 1.0;
     Array6 stroke_limit{};     // |stroke_cmd| beyond this trips the interlock (per actuator)
     Array6 pose_limit{};       // |x_cmd| beyond this trips it (Cartesian, paper Table 1)
     double velocity_limit = 0.5;  // |d stroke_cmd / dt| beyond this trips it (m/s; rad/s for axis rotations)

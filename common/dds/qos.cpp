@@ -62,6 +62,15 @@ dds::Qos event(const std::string& partition) {
   return q;
 }
 
+dds::Qos request(const std::string& partition) {
+  dds::Qos q;
+  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+  dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 32);
+  dds_qset_durability(q.get(), DDS_DURABILITY_VOLATILE);
+  set_partition(q, partition);
+  return q;
+}
+
 dds::Qos record(const std::string& partition) {
   dds::Qos q;
   dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));

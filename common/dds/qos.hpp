@@ -27,6 +27,10 @@ dds::Qos status(const std::string& partition, double lease_s = 2.0);
 dds::Qos state(const std::string& partition);
 // Event: reliable, keep last 256, transient local.
 dds::Qos event(const std::string& partition);
+// ParameterRequest and ParameterReply: reliable, keep last 32, volatile (a
+// request is for the test as it is now: a service that starts later must
+// not apply it).
+dds::Qos request(const std::string& partition);
 // A reader that must keep everything (supervisor, recorder): reliable, keep all.
 dds::Qos record(const std::string& partition);
 // Only the partition: for a participant-level publisher/subscriber default.

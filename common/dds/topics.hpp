@@ -20,6 +20,9 @@ MARTHS_TOPIC_TRAITS(ServiceStatus)
 MARTHS_TOPIC_TRAITS(TestControl)
 MARTHS_TOPIC_TRAITS(TestState)
 MARTHS_TOPIC_TRAITS(Event)
+MARTHS_TOPIC_TRAITS(Parameter)
+MARTHS_TOPIC_TRAITS(ParameterRequest)
+MARTHS_TOPIC_TRAITS(ParameterReply)
 #undef MARTHS_TOPIC_TRAITS
 
 }  // namespace marths::dds
@@ -34,6 +37,9 @@ inline constexpr const char* kServiceStatus = "marths_ServiceStatus";
 inline constexpr const char* kTestControl = "marths_TestControl";
 inline constexpr const char* kTestState = "marths_TestState";
 inline constexpr const char* kEvent = "marths_Event";
+inline constexpr const char* kParameter = "marths_Parameter";
+inline constexpr const char* kParameterRequest = "marths_ParameterRequest";
+inline constexpr const char* kParameterReply = "marths_ParameterReply";
 }  // namespace marths::topic
 
 namespace marths {

@@ -45,6 +45,11 @@ const LoopParams& checked(const LoopParams& p) {
     throw std::invalid_argument(fmt::format("ControllerLoop: ramp_velocity {:g} m/s is above velocity_limit {:g} m/s: "
                                             "the ramp to rest would trip the limit",
                                             p.ramp_velocity, p.velocity_limit));
+  for (const auto& [name, v] : {std::pair{"feedback_gain_scale", p.feedback_gain_scale},
+                                std::pair{"feedback_authority", p.feedback_authority}}) {
+    if (!(v >= 0.0 && v <= 1.0))
+      throw std::invalid_argument(fmt::format("ControllerLoop: {} {:g} is outside [0, 1]", name, v));
+  }
   if (p.max_held_ticks < 1)
     throw std::invalid_argument(fmt::format("ControllerLoop: max_held_ticks {} must be at least 1", p.max_held_ticks));
   return p;
@@ -83,6 +88,9 @@ LoopParams loop_params(const TestDefinition& t, bool lockstep) {
   p.ramp_velocity = t.controller.ramp_velocity;
   p.ramp_acceleration = t.controller.ramp_acceleration;
   p.max_held_ticks = std::max(1, static_cast<int>(std::lround(t.controller.target_late_hold_s * t.control_rate_hz)));
+  p.feedforward = t.controller.feedforward;
+  p.feedback_gain_scale = t.controller.feedback_gain_scale;
+  p.feedback_authority = t.controller.feedback_authority;
   p.lockstep = lockstep;
   if (!lockstep && t.controller.slow_down && p.ticks_per_step >= kMinSlowDownTicks) {
     PacerParams pp;
@@ -106,8 +114,21 @@ LoopParams loop_params(const TestDefinition& t, bool lockstep) {
   return p;
 }
 
-LoopState::LoopState(const LoopParams& p) : interp(p.ticks_per_step, 1.0 / p.sim_rate_hz) {
+LoopState::LoopState(const LoopParams& p)
+    : interp(p.ticks_per_step, 1.0 / p.sim_rate_hz),
+      max_held_ticks(p.max_held_ticks),
+      fb_gain(p.feedback_gain_scale),
+      fb_authority(p.feedback_authority),
+      ff_weight(p.feedforward ? 1.0 : 0.0) {
   if (p.pacer) pacer.emplace(*p.pacer);
+  tun.feedback_gain_scale = p.feedback_gain_scale;
+  tun.feedback_authority = p.feedback_authority;
+  tun.feedforward = p.feedforward ? 1.0 : 0.0;
+  tun.velocity_limit = p.velocity_limit;
+  tun.ramp_hold_s = p.ramp_hold_s;
+  tun.ramp_velocity = p.ramp_velocity;
+  tun.ramp_acceleration = p.ramp_acceleration;
+  tun.target_late_hold_s = static_cast<double>(p.max_held_ticks) / p.control_rate_hz;
   for (StepTarget& r : ring) r.step = ~std::uint64_t{0};  // empty slot
 }
 
@@ -210,7 +231,7 @@ Transition ControllerLoop::control(Input in) noexcept {
 double ControllerLoop::hold_duration() const noexcept {
   double v = 0.0;
   for (double x : s_.stroke_speed) v = std::max(v, x);
-  return std::clamp(1.5 * v / p_.ramp_acceleration, 0.25, 2.0);
+  return std::clamp(1.5 * v / s_.tun.ramp_acceleration, 0.25, 2.0);
 }
 
 Status ControllerLoop::read(const DaqScan& scan, TickOutputs& out) noexcept {
@@ -253,12 +274,18 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
   s_.interp.command(s_.phase, s_.x_cmd);
   const Vec6 target = s_.x_cmd;
   comp_.apply(s_.interp, s_.phase, s_.x_cmd);  // controller.compensation; none leaves x_cmd
+  // controller.feedforward off: the target itself (the compensator's
+  // filters go on running, so that it comes back without a jump in them).
+  if (const double w = s_.ff_weight.next(); w < 1.0 && comp_.active()) {
+    for (int i = 0; i < 6; ++i) s_.x_cmd[i] = target[i] + w * (s_.x_cmd[i] - target[i]);
+  }
+  const double gain = s_.fb_gain.next(), authority = s_.fb_authority.next();
   if (fb_.active()) {
     // ff+fb: x_meas answers the previous command, which was for the
     // previous tick's target (the pairing of Eq. 5).
     Vec6 e{}, u{};
     for (int i = 0; i < 6; ++i) e[i] = s_.fb_target[i] - s_.x_meas[i];
-    fb_.update(e, u);
+    fb_.update(e, u, gain, authority);
     for (int i = 0; i < 6; ++i) s_.x_cmd[i] += u[i];
   }
   s_.fb_target = target;
@@ -276,7 +303,7 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
   }
   for (int i = 0; i < 6; ++i) {
     const double v = std::abs(s_.strokes[i] - s_.stroke_cmd[i]) * p_.control_rate_hz;
-    if (v > p_.velocity_limit) {
+    if (v > s_.tun.velocity_limit) {
       s_.halt.velocity = v;
       return halt(Stop::velocity_limit, i);
     }
@@ -306,7 +333,7 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
       s_.slowed = true;
       s_.slow_first_step = s_.k;
     }
-    if (s_.pacer->stopped() && !s_.interp.has_next() && ++s_.held_ticks > p_.max_held_ticks)
+    if (s_.pacer->stopped() && !s_.interp.has_next() && ++s_.held_ticks > s_.max_held_ticks)
       return halt(Stop::late_hold);
   }
   // At rate 1 the phase goes 1..N and the interval's last command is
@@ -326,7 +353,7 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
     s_.held_ticks = 0;
   } else {
     s_.phase = n;  // hold the interval's end until its target is there
-    if (++s_.held_ticks > p_.max_held_ticks) return halt(Stop::late_hold);
+    if (++s_.held_ticks > s_.max_held_ticks) return halt(Stop::late_hold);
   }
   return Status::ok;
 }
@@ -356,9 +383,45 @@ Status ControllerLoop::halt(Stop why, int index) noexcept {
   // towards the limit.
   const bool freeze = why == Stop::pose_limit || why == Stop::stroke_limit || why == Stop::non_finite ||
                       why == Stop::velocity_limit || !commanded;
-  s_.ramp.start(from, p_.ramp_hold_s, p_.ramp_velocity, p_.ramp_acceleration, dt_, freeze ? Vec6{} : s_.stroke_vel,
+  s_.ramp.start(from, s_.tun.ramp_hold_s, s_.tun.ramp_velocity, s_.tun.ramp_acceleration, dt_, freeze ? Vec6{} : s_.stroke_vel,
                 p_.stroke_limit);
   return Status::halted;
+}
+
+Refusal ControllerLoop::change(const ParamChange& c, ParamApplied& out) noexcept {
+  if (is_final(s_.machine.phase)) return Refusal::over;
+  if (s_.ramp_started) return Refusal::ramping;
+  if (!offered(c.id, fb_.active(), comp_.active())) return Refusal::not_offered;
+  const ParamSpec& sp = spec(c.id);
+  const double old = s_.tun.get(c.id);
+  const bool rest = at_rest();
+  if (sp.when == When::at_rest && !rest && c.value != old) return Refusal::not_at_rest;
+  if (sp.when == When::lower_any_time && c.value > old && !rest) return Refusal::raise_not_at_rest;
+  if (c.id == ParamId::velocity_limit) {
+    for (int i = 0; i < 6; ++i) {
+      if (s_.stroke_speed[i] >= c.value) {
+        out.speed = s_.stroke_speed[i];
+        out.index = i;
+        return Refusal::below_speed;
+      }
+    }
+  }
+  s_.tun.set(c.id, c.value);
+  const long ticks = std::lround(kParamRampS * p_.control_rate_hz);
+  switch (c.id) {
+    case ParamId::feedback_gain_scale: s_.fb_gain.change_to(c.value, ticks); break;
+    case ParamId::feedback_authority: s_.fb_authority.change_to(c.value, ticks); break;
+    case ParamId::feedforward: s_.ff_weight.change_to(c.value, ticks); break;
+    case ParamId::target_late_hold:
+      s_.max_held_ticks = std::max(1, static_cast<int>(std::lround(c.value * p_.control_rate_hz)));
+      break;
+    default: break;  // read where they are used: the limit each tick, the ramp's at the halt
+  }
+  out.old_value = old;
+  out.new_value = c.value;
+  out.step = s_.k;
+  out.tick = s_.tick;
+  return Refusal::none;
 }
 
 Status ControllerLoop::ramp_tick(TickOutputs& out) noexcept {

@@ -24,7 +24,10 @@
 //            test's phase, why the test stopped and what the halt saw
 //            (HaltSnapshot), and the counters the node reports.
 // Parameters (LoopParams, the kinematics, the compensator and the feedback)
-// are fixed at construction; everything the ticks change is in LoopState.
+// are set at construction; everything the ticks change is in LoopState,
+// the operator's tunables too (parameters.hpp): change() applies one,
+// checked by the caller against its bounds, at a tick boundary, and says
+// why when the test's state does not allow it.
 // The compensator and the feedback are blocks of their own and keep their
 // filter states inside them.
 //
@@ -44,6 +47,7 @@
 #include "services/controller/controller_model.hpp"
 #include "services/controller/feedback.hpp"
 #include "services/controller/late_target_pacer.hpp"
+#include "services/controller/parameters.hpp"
 #include "services/controller/test_state_machine.hpp"
 
 namespace marths::controller {
@@ -74,6 +78,10 @@ struct LoopParams {
   double ramp_velocity = 0.0;     // the ramp's bounds, farthest actuator
   double ramp_acceleration = 0.0;
   int max_held_ticks = 1;         // at rest waiting for a Target this long: late_hold
+  // The operator's tunables at the start (then in LoopState::tun).
+  bool feedforward = true;          // the compensator's output, or the target itself
+  double feedback_gain_scale = 1.0; // the feedback's output scale, 0..1
+  double feedback_authority = 1.0;  // its limit, a fraction of the design's, 0..1
   // Lockstep: update() asks for a missing Target (Status::need_target)
   // instead of predicting it.
   bool lockstep = false;
@@ -180,8 +188,28 @@ struct LoopState {
   RampDown ramp;
   HaltSnapshot halt;
 
+  // The operator's tunables (their goals) and the ramps of those that act
+  // on the command.
+  Tunables tun;
+  int max_held_ticks = 1;
+  SmoothValue fb_gain, fb_authority, ff_weight;
+
   // Counters.
   std::uint64_t late_targets = 0, non_finite_targets = 0, ramp_ticks = 0;
+};
+
+// A change of one tunable, its value checked by check_value().
+struct ParamChange {
+  ParamId id = ParamId::feedback_gain_scale;
+  double value = 0.0;
+};
+
+// What change() did: the values, and where in the test.
+struct ParamApplied {
+  double old_value = 0.0, new_value = 0.0;
+  std::uint64_t step = 0, tick = 0;
+  double speed = 0.0;  // Refusal::below_speed: the actuator's speed, m/s
+  int index = -1;      // and which one
 };
 
 class ControllerLoop {
@@ -226,6 +254,17 @@ class ControllerLoop {
   Status update(TickOutputs& out) noexcept;
   // Lockstep, after Target(k + 1) came (update() asked for it).
   Status update_waited(TickOutputs& out) noexcept { return command(out); }
+
+  // A tunable's change, between two ticks: Refusal::none and the values
+  // in `out`, or why the state does not allow it (the value's own bounds
+  // are the caller's, check_value()). Real-time safe.
+  Refusal change(const ParamChange& c, ParamApplied& out) noexcept;
+  const Tunables& tunables() const noexcept { return s_.tun; }
+  bool compensator_active() const noexcept { return comp_.active(); }
+  // Nothing moves: before the start, or held at rest on the path.
+  bool at_rest() const noexcept {
+    return s_.machine.phase == Phase::idle || s_.machine.phase == Phase::armed || at_rest_on_path();
+  }
 
   // Stops the test (a lost peer or a failed wait, from the node): the
   // actuators stop from the speed of the last command, or hold it at a

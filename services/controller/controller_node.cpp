@@ -22,6 +22,15 @@
 // ABORT does the same slow-down, then ramps the actuators to zero. A fault
 // (limit, non-finite or foreign sample, lost peer) freezes the command and
 // ramps at once: the path is no longer to be trusted.
+//
+// The operator's tunables (parameters.hpp) are published as Parameter
+// samples; a ParameterRequest is checked by the status thread (its hash, the
+// name, the value's bounds), handed to the loop through a one-slot mailbox
+// (three states in one atomic: no allocation, no lock in the loop) and
+// applied at the next tick boundary, where the loop checks the test's state;
+// the status thread then answers (ParameterReply), publishes the new value
+// and an Event with the old and new values (code "parameter": recorded, and
+// read back by marths run's summary).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -45,6 +54,11 @@
 
 namespace marths::controller {
 namespace {
+
+static_assert(static_cast<int>(When::any_time) == marths_PARAM_ANY_TIME &&
+                  static_cast<int>(When::at_rest) == marths_PARAM_AT_REST &&
+                  static_cast<int>(When::lower_any_time) == marths_PARAM_LOWER_ANY_TIME,
+              "When mirrors marths_ParameterWhen");
 
 static_assert(static_cast<int>(Phase::idle) == marths_PHASE_IDLE && static_cast<int>(Phase::armed) == marths_PHASE_ARMED &&
               static_cast<int>(Phase::running) == marths_PHASE_RUNNING && static_cast<int>(Phase::held) == marths_PHASE_HELD &&
@@ -116,6 +130,12 @@ class Controller {
         state_writer_(node.participant(), node.state_topic, qos::state(t_.name)),
         target_reader_(node.participant(), node.target_topic, node.loop_qos(t_.step_rate_hz(), 1024)),
         daq_reader_(node.participant(), node.daq_topic, node.loop_qos(t_.control_rate_hz)),
+        param_topic_(node.participant(), topic::kParameter),
+        request_topic_(node.participant(), topic::kParameterRequest),
+        reply_topic_(node.participant(), topic::kParameterReply),
+        param_writer_(node.participant(), param_topic_, qos::state(t_.name)),
+        reply_writer_(node.participant(), reply_topic_, qos::request(t_.name)),
+        request_reader_(node.participant(), request_topic_, qos::request(t_.name)),
         target_ws_(node.participant()),
         daq_ws_(node.participant()) {
     target_ws_.attach(target_reader_);
@@ -146,6 +166,9 @@ class Controller {
       node_.log(fmt::format("kinematics: the nominal geometry of {} (no controller.calibration)",
                             t_.plant.lbcb.pins.string()));
     }
+    for (const ParamSpec& sp : kParams) {
+      if (offered(sp.id, loop_.feedback().active(), loop_.compensator_active())) publish_param(sp, 0, 0.0, 0, 0, 0);
+    }
     node_.set_status_hook([this] { on_status(); });
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");
@@ -159,6 +182,7 @@ class Controller {
       std::lock_guard lock(state_mutex_);
       apply(Input::peers_ready);  // if the status thread has not seen READY yet
       apply(Input::start);
+      loop_started_ = true;  // parameters change at the loop's ticks from now on
       publish_state(marths_PHASE_RUNNING, "");
       published_phase_ = Phase::running;
     }
@@ -215,6 +239,7 @@ class Controller {
   // One control tick, read -> update -> write; false when the loop must stop
   // (stop_ says why). Real-time safe when blocking is false.
   bool tick(bool blocking) noexcept {
+    poll_param();
     switch (read_daq(loop_.state().tick - 1, blocking)) {
       case Daq::ok: break;
       case Daq::none: return true;  // no scan yet: nothing to measure, command nothing
@@ -257,6 +282,121 @@ class Controller {
     slow_stretch_s_.store(st.stretch_s, std::memory_order_relaxed);
     slow_stopped_s_.store(st.stopped_s, std::memory_order_relaxed);
     slow_min_rate_.store(st.min_rate, std::memory_order_relaxed);
+  }
+
+  // A change the status thread posted: applied (or refused) here, between
+  // two ticks. Real-time safe.
+  void poll_param() noexcept {
+    if (mailbox_.load(std::memory_order_acquire) != kPosted) return;
+    param_refusal_ = loop_.change(param_change_, param_applied_);
+    param_time_ns_ = wall_ns();
+    mailbox_.store(kAnswered, std::memory_order_release);
+  }
+
+  // Status thread (state_mutex_ held): the answer of the change the loop
+  // took, then the next request. Before the start the loop does not tick
+  // and the change is applied here; after its end it is refused.
+  void handle_params() {
+    if (mailbox_.load(std::memory_order_acquire) == kAnswered) {
+      answer_param();
+      mailbox_.store(kEmpty, std::memory_order_release);
+    }
+    if (mailbox_.load(std::memory_order_acquire) != kEmpty) return;  // one at a time
+    marths_ParameterRequest r;
+    while (request_reader_.take(r)) {
+      param_request_ = r;
+      param_applied_ = ParamApplied{};
+      if (r.test_hash != t_.hash) {
+        reply_param(false, fmt::format("the request is for definition {:016x}, this test is {:016x}", r.test_hash,
+                                       t_.hash));
+        continue;
+      }
+      const ParamSpec* sp = find_param(r.name);
+      if (!sp || !offered(sp->id, loop_.feedback().active(), loop_.compensator_active())) {
+        std::string names;
+        for (const ParamSpec& o : kParams)
+          if (offered(o.id, loop_.feedback().active(), loop_.compensator_active())) names += std::string(" ") + o.name;
+        reply_param(false, fmt::format("{}: no such parameter in this test (it has:{})", r.name, names));
+        continue;
+      }
+      if (std::string why = check_value(*sp, r.value, loop_.tunables()); !why.empty()) {
+        reply_param(false, why);
+        continue;
+      }
+      param_change_ = {sp->id, r.value};
+      if (!loop_started_ || loop_done_) {
+        param_refusal_ = loop_done_ ? Refusal::over : loop_.change(param_change_, param_applied_);
+        param_time_ns_ = wall_ns();
+        answer_param();
+        continue;
+      }
+      mailbox_.store(kPosted, std::memory_order_release);  // the loop answers at its next tick
+      return;
+    }
+  }
+
+  void answer_param() {
+    const ParamSpec& sp = spec(param_change_.id);
+    const ParamApplied& a = param_applied_;
+    if (param_refusal_ != Refusal::none) {
+      std::string why = fmt::format("{} = {:g} {} refused: {}", sp.name, param_change_.value, sp.unit,
+                                    describe(param_refusal_));
+      if (param_refusal_ == Refusal::below_speed)
+        why += fmt::format(" (actuator {} moves at {:.6g} m/s)", a.index, a.speed);
+      else if (param_refusal_ == Refusal::not_at_rest || param_refusal_ == Refusal::raise_not_at_rest)
+        why += fmt::format("; the test is {}", to_string(loop_.phase()));
+      reply_param(false, why);
+      return;
+    }
+    publish_param(sp, param_request_.seq, a.old_value, a.step, a.tick, param_time_ns_);
+    const std::string what = fmt::format(
+        "{} {:g} -> {:g} {} at step {} (tick {}){}, request {} [name={} old={:.17g} new={:.17g} step={} tick={}]",
+        sp.name, a.old_value, a.new_value, sp.unit, a.step, a.tick,
+        sp.ramped ? fmt::format(", ramped over {:g} s", kParamRampS) : std::string(), param_request_.seq, sp.name,
+        a.old_value, a.new_value, a.step, a.tick);
+    node_.event(marths_SEVERITY_INFO, "parameter", what, a.step);
+    reply_param(true, what);
+  }
+
+  void reply_param(bool accepted, const std::string& reason) {
+    marths_ParameterReply rep{};
+    copy_bounded(rep.test, t_.name);
+    copy_bounded(rep.service, node_.service());
+    rep.site = t_.site;
+    rep.seq = param_request_.seq;
+    rep.test_hash = t_.hash;
+    rep.accepted = accepted;
+    copy_bounded(rep.name, std::string(param_request_.name));
+    rep.old_value = param_applied_.old_value;
+    rep.new_value = accepted ? param_applied_.new_value : param_request_.value;
+    rep.step = accepted ? param_applied_.step : loop_.state().k;
+    copy_bounded(rep.reason, reason);
+    rep.send_time_ns = wall_ns();
+    (void)reply_writer_.write(rep);
+    if (!accepted) node_.event(marths_SEVERITY_WARNING, "parameter_refused", reason, rep.step);
+  }
+
+  void publish_param(const ParamSpec& sp, std::uint32_t seq, double previous, std::uint64_t step, std::uint64_t tick,
+                     std::int64_t when_ns) {
+    marths_Parameter p{};
+    copy_bounded(p.service, node_.service());
+    p.site = t_.site;
+    copy_bounded(p.name, std::string(sp.name));
+    p.test_hash = t_.hash;
+    p.value = loop_.tunables().get(sp.id);
+    copy_bounded(p.unit, std::string(sp.unit));
+    p.min = sp.min;
+    p.max = sp.max;
+    p.min_exclusive = sp.min_exclusive;
+    p.when = static_cast<marths_ParameterWhen>(sp.when);
+    p.ramp_s = sp.ramped ? kParamRampS : 0.0;
+    p.change_seq = seq;
+    p.previous = seq == 0 ? p.value : previous;
+    p.step = step;
+    p.tick = tick;
+    p.change_time_ns = when_ns;
+    p.send_time_ns = wall_ns();
+    (void)param_writer_.write(p);
   }
 
   // The test stops without a ramp (nothing moved, or the plant is gone).
@@ -463,6 +603,16 @@ class Controller {
 
   int stop_and_report() {
     stop_.store(loop_.stop(), std::memory_order_relaxed);
+    {
+      // The loop ticks no more: a change it has not taken is refused.
+      std::lock_guard lock(state_mutex_);
+      loop_done_ = true;
+      if (mailbox_.load(std::memory_order_acquire) == kPosted) {
+        param_refusal_ = Refusal::over;
+        mailbox_.store(kAnswered, std::memory_order_release);
+      }
+      handle_params();
+    }
     if (loop_.state().late_targets > 0 || stale_daq_ > 0) {
       node_.event(marths_SEVERITY_WARNING, "late_samples",
                   fmt::format("{} intervals began without their Target in time; {} ticks used an older DAQ scan",
@@ -577,6 +727,7 @@ class Controller {
   // recorded even if this process is killed before the ramp ends.
   void on_status() {
     std::lock_guard lock(state_mutex_);
+    handle_params();
     if (published_phase_ == Phase::idle) {
       if (node_.state() == marths_SERVICE_READY && loop_.phase() == Phase::idle) {
         apply(Input::peers_ready);
@@ -632,6 +783,12 @@ class Controller {
   dds::Writer<marths_TestState> state_writer_;
   dds::Reader<marths_Target> target_reader_;
   dds::Reader<marths_DaqSample> daq_reader_;
+  dds::Topic<marths_Parameter> param_topic_;
+  dds::Topic<marths_ParameterRequest> request_topic_;
+  dds::Topic<marths_ParameterReply> reply_topic_;
+  dds::Writer<marths_Parameter> param_writer_;
+  dds::Writer<marths_ParameterReply> reply_writer_;
+  dds::Reader<marths_ParameterRequest> request_reader_;
   dds::WaitSet target_ws_, daq_ws_;
   EndpointStats command_stats_, restoring_stats_, target_stats_, daq_stats_;
 
@@ -651,6 +808,17 @@ class Controller {
   std::atomic<const char*> refusal_{nullptr};
   std::atomic<std::uint64_t> slow_events_{0}, slow_clips_{0}, slow_first_step_{0};
   std::atomic<double> slow_stretch_s_{0.0}, slow_stopped_s_{0.0}, slow_min_rate_{1.0};
+
+  // The parameter mailbox: the status thread fills the change and posts
+  // it; the loop applies it and answers; the status thread publishes.
+  static constexpr int kEmpty = 0, kPosted = 1, kAnswered = 2;
+  std::atomic<int> mailbox_{kEmpty};
+  ParamChange param_change_{};
+  ParamApplied param_applied_{};
+  Refusal param_refusal_ = Refusal::none;
+  std::int64_t param_time_ns_ = 0;
+  marths_ParameterRequest param_request_{};  // status thread only
+  bool loop_started_ = false, loop_done_ = false;  // under state_mutex_
 
   std::mutex state_mutex_;  // TestState publication (status thread and main)
   Phase published_phase_ = Phase::idle;

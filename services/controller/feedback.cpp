@@ -76,7 +76,7 @@ void Feedback::reset() noexcept {
   z_.fill(0.0);
 }
 
-void Feedback::update(const Vec6& e, Vec6& u) noexcept {
+void Feedback::update(const Vec6& e, Vec6& u, double gain, double authority) noexcept {
   if (n_ == 0) {
     u.fill(0.0);
     return;
@@ -103,7 +103,8 @@ void Feedback::update(const Vec6& e, Vec6& u) noexcept {
     for (std::size_t j = 0; j < n; ++j) s += k[j] * xh_[j];
     const double* kz = &kz_[i * 6];
     for (std::size_t j = 0; j < 6; ++j) s += kz[j] * z_[j];
-    const double lim = limit_[i];
+    s *= gain;
+    const double lim = authority * limit_[i];
     if (s > lim || s < -lim) {
       s = s > lim ? lim : -lim;
       limited = true;
@@ -122,9 +123,9 @@ void Feedback::update(const Vec6& e, Vec6& u) noexcept {
   }
   // Integrate only while nothing is at its limit: Kz couples the DOFs, so
   // one saturated DOF could wind the others' integrals up.
-  if (!limited) {
+  if (!limited && gain > 0.0) {
     for (std::size_t i = 0; i < 6; ++i) z_[i] += dt_ * e[i];
-  } else {
+  } else if (limited) {
     limited_ticks_.fetch_add(1, std::memory_order_relaxed);
   }
   if (df_.empty()) return;  // a block without the roll-off matrices: u = v

@@ -9,7 +9,7 @@
 // State: xi (the prior estimate of the error state), z (the integral of e),
 // xf (the roll-off's state; none without one).
 // Per tick (update):
-//   xh = xi + M (e - C xi);  v = clamp(Kx xh + Kz z, +-limit)
+//   xh = xi + M (e - C xi);  v = clamp(g (Kx xh + Kz z), +-a limit)   (g, a: the operator's)
 //   xi = Ad xh - Bd v        the applied (limited) v: anti-windup 1
 //   z += dt e                unless a DOF is at its limit: anti-windup 2
 //   u = Cf xf + Df v;  xf = Af xf + Bf v    the roll-off (u = v without)
@@ -46,8 +46,12 @@ class Feedback {
   bool active() const noexcept { return n_ > 0; }
   int states() const noexcept { return n_; }
 
-  // One tick: e in, u out (both SI, Cartesian). Real-time safe.
-  void update(const Vec6& e, Vec6& u) noexcept;
+  // One tick: e in, u out (both SI, Cartesian). Real-time safe. The
+  // operator's tunables: `gain` scales v before the limit, `authority` the
+  // limit (fractions, 0..1; the controller ramps them). The estimator is
+  // told the v applied, so it stays right at any scale; the integral is
+  // frozen at gain 0 (nothing would unwind it).
+  void update(const Vec6& e, Vec6& u, double gain = 1.0, double authority = 1.0) noexcept;
 
   // Forget the state (a new test).
   void reset() noexcept;
