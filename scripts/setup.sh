@@ -19,6 +19,7 @@ packages=(
   rt-tests                                 # cyclictest, for the benchmarks
   iptables iproute2 libnetfilter-queue-dev # multi-host tests in network namespaces
   openssl                                  # scripts/make_security.sh (DDS Security certificates)
+  libcpp-httplib-dev                       # marths dashboard: the HTTP server (server-sent events)
 )
 
 missing=()

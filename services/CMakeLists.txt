@@ -100,7 +100,7 @@ target_link_libraries(marths_sysid PUBLIC marths_core marths_excitation marths_l
   PRIVATE PkgConfig::FFTW3 Ceres::ceres marths_plant_config marths_calibrate fmt::fmt)
 marths_warnings(marths_sysid)
 
-add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/summary.cpp marths/ctl.cpp
+add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/summary.cpp marths/ctl.cpp marths/param_client.cpp
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
   marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp)
 target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_plant_config marths_sysid

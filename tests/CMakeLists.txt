@@ -41,6 +41,8 @@ target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 # that it allocates nothing; the plant's step likewise. No DDS linked.
 marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
 target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
+marths_test(test_controller_parameters unit unit/test_controller_parameters.cpp)
+target_link_libraries(test_controller_parameters PRIVATE marths_controller_model)
 marths_test(test_controller_alloc unit unit/test_controller_alloc.cpp unit/alloc_counter.cpp)
 target_link_libraries(test_controller_alloc PRIVATE marths_controller_model marths_design marths_lbcb)
 marths_test(test_plant_alloc unit unit/test_plant_alloc.cpp unit/alloc_counter.cpp)
@@ -221,6 +223,9 @@ target_link_libraries(test_baseline_compensator PRIVATE marths_design marths_con
 # The multi-axial case (3D frame, x-y ground motion, six DOF on the box) with
 # feedforward end to end (domain 120).
 marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_dof_under_1_5_pct dds 200)
+# The controller's tunable parameters changed while a lockstep ff+fb run of
+# the paper example goes on (marths ctl get|set; domain 191).
+marths_py_test(integration/test_parameters.py Parameters.test_change_while_running dds 400)
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)

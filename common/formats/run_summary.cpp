@@ -70,6 +70,7 @@ void write_run_summary(const std::filesystem::path& file, const RunSummary& s) {
   j["loops"] = s.loops;
   j["services"] = s.services;
   j["recorder"] = s.recorder;
+  j["parameter_changes"] = s.parameter_changes.is_null() ? Json::array() : s.parameter_changes;
   j["events"] = s.events.is_null() ? Json::array() : s.events;
   write_json(file, j);
 }
@@ -133,6 +134,7 @@ RunSummary read_run_summary(const std::filesystem::path& file) {
   s.services = member(j, "services");
   s.recorder = member(j, "recorder");
   s.events = member(j, "events");
+  s.parameter_changes = member(j, "parameter_changes");
   return s;
 }
 

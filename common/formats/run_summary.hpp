@@ -44,6 +44,8 @@ struct RunSummary {
   std::array<DofErrors, 6> per_dof;    // x y z rx ry rz
   // As gathered from the services (null where absent).
   Json slow_down, deadline_missed, samples_lost, index_gaps, latency, loops, services, recorder, events;
+  // The operator's changes of tunable parameters: [{name, old, new, step, tick, source}].
+  Json parameter_changes;
 };
 
 // Throws naming the file if it cannot be written.

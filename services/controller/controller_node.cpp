@@ -349,12 +349,15 @@ class Controller {
       return;
     }
     publish_param(sp, param_request_.seq, a.old_value, a.step, a.tick, param_time_ns_);
-    const std::string what = fmt::format(
-        "{} {:g} -> {:g} {} at step {} (tick {}){}, request {} [name={} old={:.17g} new={:.17g} step={} tick={}]",
-        sp.name, a.old_value, a.new_value, sp.unit, a.step, a.tick,
-        sp.ramped ? fmt::format(", ramped over {:g} s", kParamRampS) : std::string(), param_request_.seq, sp.name,
-        a.old_value, a.new_value, a.step, a.tick);
-    node_.event(marths_SEVERITY_INFO, "parameter", what, a.step);
+    // The Event ends in a fixed form that marths run's summary reads back
+    // (within the Event's 255 characters for any name and value).
+    const std::string what =
+        fmt::format("{} {:g} -> {:g} {} at step {}{}, request {}", sp.name, a.old_value, a.new_value, sp.unit, a.step,
+                    sp.ramped ? fmt::format(", ramped over {:g} s", kParamRampS) : std::string(), param_request_.seq);
+    node_.event(marths_SEVERITY_INFO, "parameter",
+                fmt::format("{} [name={} old={:.12g} new={:.12g} step={} tick={}]", what, sp.name, a.old_value,
+                            a.new_value, a.step, a.tick),
+                a.step);
     reply_param(true, what);
   }
 

@@ -3,11 +3,13 @@
 // (give it the run's DIR/test.yaml, which has the same hash). hold, resume
 // and abort wait for the controller's TestState to confirm that it accepted
 // the command (the state carries the command's seq) and print the phase, or
-// print why the controller refused.
+// print why the controller refused. get and set read and change the
+// controller's tunable parameters (param_client.hpp).
 #include "services/marths/ctl.hpp"
 
 #include <chrono>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -18,13 +20,74 @@
 #include "common/dds/qos.hpp"
 #include "common/dds/security.hpp"
 #include "common/dds/topics.hpp"
+#include "services/marths/param_client.hpp"
 
 namespace marths::launcher {
+namespace {
+
+// get: what the services publish, once they are there (transient-local:
+// the current values come at once); set: the request and its answer.
+int parameters(const CtlOptions& o, const TestDefinition& t, const dds::Participant& pp) {
+  ParamClient client(pp, t);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(o.wait_s, 10.0));
+  // Every parameter of a service comes in one burst: a little after the
+  // first, the list is whole.
+  std::optional<std::chrono::steady_clock::time_point> first;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (!client.poll().empty() && !first) first = std::chrono::steady_clock::now();
+    if (first && std::chrono::steady_clock::now() - *first > std::chrono::milliseconds(300) &&
+        (o.command == "get" || client.connected()))
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (client.parameters().empty()) {
+    fmt::print(stderr, "marths ctl: no service of test {} ({:016x}, domain {}) publishes parameters\n", t.name,
+               t.hash, t.domain_id);
+    return 1;
+  }
+  if (o.command == "get") {
+    for (const auto& [name, p] : client.parameters()) fmt::print("{}\n", format_parameter(p));
+    return 0;
+  }
+  if (o.args.size() != 2) {
+    fmt::print(stderr, "marths ctl set: give NAME VALUE (got {} arguments)\n", o.args.size());
+    return 2;
+  }
+  double value = 0.0;
+  try {
+    value = parse_parameter_value(o.args[1]);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "marths ctl set {}: {}\n", o.args[0], e.what());
+    return 2;
+  }
+  if (!client.connected()) {
+    fmt::print(stderr, "marths ctl set: no service answers ParameterRequest for test {}\n", t.name);
+    return 1;
+  }
+  const std::uint32_t seq = client.send(o.args[0], value);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (std::chrono::steady_clock::now() < until) {
+    if (const auto r = client.reply(seq)) {
+      if (r->accepted) {
+        fmt::print("marths ctl: {}: {}\n", r->service, r->reason);
+        return 0;
+      }
+      fmt::print(stderr, "marths ctl: {} refused: {}\n", r->service, r->reason);
+      return 1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  fmt::print(stderr, "marths ctl: no answer to the change of {} within 5 s\n", o.args[0]);
+  return 1;
+}
+
+}  // namespace
 
 int ctl(const CtlOptions& o) {
   const TestDefinition t = load_test(o.test, o.sets);
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
   dds::Participant pp = security::make_participant(static_cast<dds_domainid_t>(t.domain_id), o.security, "launcher");
+  if (o.command == "get" || o.command == "set") return parameters(o, t, pp);
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
   dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
   dds::Reader<marths_ServiceStatus> status_reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));

@@ -6,7 +6,8 @@
 namespace marths::launcher {
 
 struct CtlOptions {
-  std::string command;             // start | hold | resume | abort
+  std::string command;             // start | hold | resume | abort | get | set
+  std::vector<std::string> args;   // set: NAME VALUE
   std::string test;
   std::vector<std::string> sets;
   std::string dds_config = "auto";
@@ -16,6 +17,9 @@ struct CtlOptions {
 
 // Sends a TestControl command for the test. `start` first waits until
 // numsub, controller and plant report READY with the same definition hash.
+// `get` lists the test's tunable parameters, one a line; `set NAME VALUE`
+// asks for a change and waits for its answer: non-zero with the reason when
+// refused.
 int ctl(const CtlOptions& options);
 
 }  // namespace marths::launcher

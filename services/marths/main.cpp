@@ -2,6 +2,7 @@
 //   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...] [--hosts HOSTS.yaml]
 //   marths deploy up|down|status HOSTS.yaml [--test TEST.yaml]
 //   marths ctl start|hold|resume|abort --test TEST.yaml
+//   marths ctl get --test TEST.yaml;  marths ctl set NAME VALUE --test TEST.yaml
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S] [--follow]
 //   marths report DIR
 //   marths sysid TEST.yaml --out DIR
@@ -55,9 +56,10 @@ int main(int argc, char** argv) {
 
   marths::launcher::CtlOptions ctl;
   CLI::App* ctl_cmd = app.add_subcommand("ctl", "send TestControl to services started by hand");
-  ctl_cmd->add_option("command", ctl.command, "start | hold | resume | abort")
+  ctl_cmd->add_option("command", ctl.command, "start | hold | resume | abort | get | set")
       ->required()
-      ->check(CLI::IsMember({"start", "hold", "resume", "abort"}));
+      ->check(CLI::IsMember({"start", "hold", "resume", "abort", "get", "set"}));
+  ctl_cmd->add_option("args", ctl.args, "set: NAME VALUE (SI, or on/off)");
   ctl_cmd->add_option("--test", ctl.test, "test definition (YAML), the same the services loaded")->required();
   ctl_cmd->add_option("--set", ctl.sets, "the same --set the services were given");
   ctl_cmd->add_option("--dds-config", ctl.dds_config, "as for the services");

@@ -39,6 +39,26 @@ std::optional<SlowDown> slow_down_of(const SummaryInput& in) {
   return out;
 }
 
+// The operator's parameter changes: the controller's "parameter" Events
+// end in "[name=N old=X new=Y step=S tick=T]".
+formats::Json parameter_changes_of(const SummaryInput& in) {
+  formats::Json out = formats::Json::array();
+  for (const marths_Event& e : in.events) {
+    if (std::strcmp(e.code, "parameter") != 0) continue;
+    const char* tail = std::strrchr(e.message, '[');
+    char name[48] = {};
+    double old_value = 0.0, new_value = 0.0;
+    unsigned long long step = 0, tick = 0;
+    if (tail && std::sscanf(tail, "[name=%47s old=%lf new=%lf step=%llu tick=%llu]", name, &old_value, &new_value,
+                            &step, &tick) == 5) {
+      out.push_back({{"source", std::string(e.source)}, {"name", std::string(name)}, {"old", old_value},
+                     {"new", new_value}, {"step", step}, {"tick", tick},
+                     {"time_ns", e.send_time_ns}});
+    }
+  }
+  return out;
+}
+
 std::string topic_key(const char* t) {
   std::string s(t);
   return s.rfind("marths_", 0) == 0 ? s.substr(7) : s;
@@ -201,6 +221,7 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
     r.slow_down = {{"events", sd->events}, {"stretch_s", sd->stretch_s}, {"stopped_s", sd->stopped_s},
                    {"min_rate", sd->min_rate}, {"hard_clips", sd->clips}};
   }  // else null: lockstep, or never slowed
+  r.parameter_changes = parameter_changes_of(in);
   const auto totals = topic_totals(in);
   r.deadline_missed = Json::object();
   r.samples_lost = Json::object();

@@ -119,6 +119,18 @@ TopicTable<marths_Event> event_table(Table& t) {
       .field("message", &S::message);
 }
 
+// The operator's parameters: the values at the start (change_seq 0) and
+// every change (its time, step and tick, the old and new values).
+TopicTable<marths_Parameter> parameter_table(Table& t) {
+  using S = marths_Parameter;
+  return TopicTable<S>(t)
+      .field("service", &S::service).field("site", &S::site).field("name", &S::name).field("value", &S::value)
+      .field("unit", &S::unit).field("min", &S::min).field("max", &S::max).field("when", &S::when)
+      .field("change_seq", &S::change_seq).field("previous", &S::previous).field("step", &S::step)
+      .field("tick", &S::tick).field("change_time_ns", &S::change_time_ns).field("test_hash", &S::test_hash)
+      .field("send_time_ns", &S::send_time_ns);
+}
+
 // A topic as the recorder keeps it: its reader, its table, its counters.
 template <typename S>
 class Channel {
@@ -196,6 +208,8 @@ int run(int argc, char** argv) {
   marths::dds::Reader<marths_ServiceStatus> status_r(pp, status_topic, q);
   marths::dds::Reader<marths_TestState> state_r(pp, node.state_topic, q);
   marths::dds::Reader<marths_Event> event_r(pp, event_topic, q);
+  marths::dds::Topic<marths_Parameter> parameter_topic(pp, marths::topic::kParameter);
+  marths::dds::Reader<marths_Parameter> parameter_r(pp, parameter_topic, q);
 
   std::filesystem::create_directories(out);
   marths::recorder::RecordFile file(out / file_name, test.name);
@@ -210,6 +224,9 @@ int run(int argc, char** argv) {
   Channel<marths_ServiceStatus> status{status_r, status_table(file.table(kTopics[4])), stats[4]};
   Channel<marths_TestState> state{state_r, state_table(file.table(kTopics[5])), stats[5]};
   Channel<marths_Event> event{event_r, event_table(file.table(kTopics[6])), stats[6]};
+  // Not one of the endpoints reported in ServiceStatus (it has room for the seven above).
+  marths::EndpointStats parameter_stats;
+  Channel<marths_Parameter> parameter{parameter_r, parameter_table(file.table("Parameter")), parameter_stats};
   file.flush();
 
   const marths::dds::ReaderBase* readers[7] = {&target_r, &restoring_r, &command_r, &daq_r,
@@ -219,6 +236,7 @@ int run(int argc, char** argv) {
     node.watch(*readers[i], stats[i]);
     ws.attach(*readers[i]);
   }
+  ws.attach(parameter_r);
   node.set_progress_unit("Restoring samples recorded");
   node.start_status(0.2);
 
@@ -252,6 +270,7 @@ int run(int argc, char** argv) {
         });
     state.drain(kRound);
     event.drain(kRound);
+    parameter.drain(kRound);
     node.set_progress(stats[1].samples.load(), 0);
     return n;
   };
