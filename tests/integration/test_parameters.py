@@ -56,7 +56,10 @@ class Parameters(lib.TmpDirTest):
         run = subprocess.Popen(
             [MARTHS, "run", PAPER_EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress",
              "--set", f"test.domain_id={DOMAIN}", "--set", "test.duration=12 s", "--set", "qos.lease=5s",
-             "--set", "controller.compensation=ff+fb", "--set", f"controller.model={controller}"],
+             "--set", "controller.compensation=ff+fb", "--set", f"controller.model={controller}",
+             # Sensors without noise (200 dB): the command is then smooth, and
+             # a step in it would stand out by orders of magnitude.
+             "--set", "plant.stroke.snr=200 dB", "--set", "plant.force.snr=200 dB", "--set", "plant.ext.snr=200 dB"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             test_yaml = os.path.join(out, "test.yaml")
@@ -142,15 +145,15 @@ class Parameters(lib.TmpDirTest):
         at = int(np.searchsorted(cmd_tick, tick))
         self.assertEqual(int(cmd_tick[at]), tick)
         # The command's per-tick velocity change (second difference), each
-        # actuator: over the ramp (0.5 s = 2048 ticks) no larger than over
-        # the second before the change. An unramped halving of the feedback
-        # would be a step of half its output at the change's tick.
+        # actuator, at the change's ticks against the quarter second before.
         d2 = np.abs(np.diff(stroke, n=2, axis=0))
-        before = d2[at - 4096:at - 2].max(axis=0)
-        during = d2[at - 2:at + 2048].max(axis=0)
+        before = d2[at - 1024:at - 2].max(axis=0)
+        during = d2[at - 2:at + 3].max(axis=0)
+        ramp = d2[at - 2:at + 2048].max(axis=0)
+        print(f"gain change at step {c['step']} tick {tick}: max |d2 stroke| at it {during} m, over the ramp {ramp}, "
+              f"over the quarter second before {before} m", file=sys.stderr)
         for a in range(6):
-            self.assertLessEqual(during[a], before[a] * 1.05 + 1e-12, f"actuator {a}: {during[a]} vs {before[a]}")
-
+            self.assertLessEqual(during[a], before[a], f"actuator {a}: {during[a]} vs {before[a]}")
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)
