@@ -100,11 +100,24 @@ target_link_libraries(marths_sysid PUBLIC marths_core marths_excitation marths_l
   PRIVATE PkgConfig::FFTW3 Ceres::ceres marths_plant_config marths_calibrate fmt::fmt)
 marths_warnings(marths_sysid)
 
+# The dashboard's page and uPlot (npm uplot 1.6.31, dist/uPlot.iife.min.js and
+# uPlot.min.css, with its MIT licence), built into `marths`.
+set(www ${CMAKE_CURRENT_SOURCE_DIR}/marths/dashboard/www)
+set(www_assets kIndexHtml=${www}/index.html kUplotJs=${www}/uPlot.iife.min.js kUplotCss=${www}/uPlot.min.css
+  kUplotLicense=${www}/uPlot.LICENSE)
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
+  COMMAND ${CMAKE_COMMAND} "-DASSETS=${www_assets}" -DOUT=${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
+    -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${www}/index.html ${www}/uPlot.iife.min.js ${www}/uPlot.min.css ${www}/uPlot.LICENSE
+    ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  VERBATIM)
+
 add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/summary.cpp marths/ctl.cpp marths/param_client.cpp
+  marths/dashboard.cpp ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
   marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp)
 target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_plant_config marths_sysid
-  marths_design marths_controller_model)
+  marths_design marths_controller_model PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   # `marths report` and `marths sysid` also look beside the binary; these are the source tree's copies.
   MARTHS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py"

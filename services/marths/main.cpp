@@ -3,6 +3,7 @@
 //   marths deploy up|down|status HOSTS.yaml [--test TEST.yaml]
 //   marths ctl start|hold|resume|abort --test TEST.yaml
 //   marths ctl get --test TEST.yaml;  marths ctl set NAME VALUE --test TEST.yaml
+//   marths dashboard --test TEST.yaml [--port 8080] [--bind 127.0.0.1]
 //   marths monitor --test TEST.yaml | --domain N --partition NAME [--json] [--fail-on-miss] [--duration S] [--follow]
 //   marths report DIR
 //   marths sysid TEST.yaml --out DIR
@@ -17,6 +18,7 @@
 #include "common/config.hpp"
 #include "services/marths/calibrate_cmd.hpp"
 #include "services/marths/ctl.hpp"
+#include "services/marths/dashboard.hpp"
 #include "services/marths/deploy_cmd.hpp"
 #include "services/marths/design_cmd.hpp"
 #include "services/marths/kinematics_cmd.hpp"
@@ -40,6 +42,9 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("!--no-progress", run.progress, "do not print progress lines");
   run_cmd->add_option("--security", run.security, "DDS Security on: the certificates of scripts/make_security.sh DIR");
   run_cmd->add_flag("!--no-recorder", run.recorder, "do not start marths-recorder (no record.mat)");
+  run_cmd->add_option("--dashboard", run.dashboard_port, "also serve the operator station (marths dashboard) on this port, 127.0.0.1")
+      ->expected(0, 1)
+      ->default_str("8080");
   run_cmd->add_option("--hosts", run.hosts, "hosts file (YAML): each service on its host, with its DDS profile")
       ->check(CLI::ExistingFile);
 
@@ -65,6 +70,17 @@ int main(int argc, char** argv) {
   ctl_cmd->add_option("--dds-config", ctl.dds_config, "as for the services");
   ctl_cmd->add_option("--wait", ctl.wait_s, "start: seconds to wait for every service to be READY");
   ctl_cmd->add_option("--security", ctl.security, "DDS Security folder (scripts/make_security.sh), as the services");
+
+  marths::launcher::DashboardOptions dash;
+  CLI::App* dash_cmd = app.add_subcommand("dashboard", "the operator station: a live web page of a test, with hold, resume, abort and its parameters");
+  dash_cmd->add_option("--test", dash.test, "test definition (YAML), the same the services loaded")->required();
+  dash_cmd->add_option("--set", dash.sets, "the same --set the services were given");
+  dash_cmd->add_option("--port", dash.port, "TCP port of the page (0: any free one, printed)")->check(CLI::Range(0, 65535));
+  dash_cmd->add_option("--bind", dash.bind, "address to listen on (not 127.0.0.1: a token is needed, printed at the start)");
+  dash_cmd->add_option("--dds-config", dash.dds_config, "as for the services");
+  dash_cmd->add_option("--security", dash.security, "DDS Security folder (scripts/make_security.sh), as the services");
+  dash_cmd->add_option("--identity", dash.identity, "with --security: the identity whose permissions apply (launcher: commands allowed; monitor: read only)");
+  dash_cmd->add_option("--duration", dash.duration_s, "stop after this many seconds (default: until Ctrl-C)");
 
   marths::launcher::MonitorOptions mon;
   CLI::App* mon_cmd = app.add_subcommand("monitor", "live view of a test's services and topics (deadline misses, rates, latency)");
@@ -135,6 +151,7 @@ int main(int argc, char** argv) {
     if (*run_cmd) return marths::launcher::run(run);
     if (*dep_cmd) return marths::launcher::deploy(dep);
     if (*ctl_cmd) return marths::launcher::ctl(ctl);
+    if (*dash_cmd) return marths::launcher::dashboard(dash);
     if (*mon_cmd) return marths::launcher::monitor(mon);
     if (*rep_cmd) return marths::launcher::report(rep);
     if (*cal_cmd) return marths::launcher::calibrate(cal);

@@ -73,6 +73,32 @@ int run(const RunOptions& o) {
 
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
+  // --dashboard: the operator station as a process of its own beside the
+  // run (its own DDS participant), stopped when the run ends.
+  std::optional<pid_t> dashboard_pid;
+  if (o.dashboard_port >= 0) {
+    const std::string port = std::to_string(o.dashboard_port), file = resolved.string();
+    std::vector<std::string> args = {"/proc/self/exe", "dashboard", "--test", file, "--port", port,
+                                     "--dds-config", o.dds_config};
+    if (!o.security.empty()) args.insert(args.end(), {"--security", std::filesystem::absolute(o.security).string()});
+    const pid_t pid = fork();
+    if (pid == 0) {
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    if (pid > 0) dashboard_pid = pid;
+  }
+  struct StopDashboard {
+    std::optional<pid_t>& pid;
+    ~StopDashboard() {
+      if (!pid) return;
+      kill(*pid, SIGTERM);
+      waitpid(*pid, nullptr, 0);
+    }
+  } stop_dashboard{dashboard_pid};
 
   // With DDS Security, the hosts file's folder wins over --security.
   const std::filesystem::path security_dir =

@@ -19,6 +19,8 @@ struct RunOptions {
   // host's exec prefix and with its DDS profile. Empty: all here, loopback.
   std::filesystem::path hosts;
   std::string security;            // DIR of scripts/make_security.sh, passed to every service; empty: off
+  // --dashboard: `marths dashboard` beside the run, on this port (-1: none).
+  int dashboard_port = -1;
 };
 
 // Returns the process exit code: 0 when every step completed.
