@@ -20,6 +20,7 @@ packages=(
   iptables iproute2 libnetfilter-queue-dev # multi-host tests in network namespaces
   openssl                                  # scripts/make_security.sh (DDS Security certificates)
   libcpp-httplib-dev                       # marths dashboard: the HTTP server (server-sent events)
+  chromium chromium-driver python3-selenium  # the dashboard's tests in a headless browser
 )
 
 missing=()

@@ -226,6 +226,11 @@ marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_
 # The controller's tunable parameters changed while a lockstep ff+fb run of
 # the paper example goes on (marths ctl get|set; domain 191).
 marths_py_test(integration/test_parameters.py Parameters.test_change_while_running dds 400)
+# The operator station in headless Chromium during a lockstep ff+fb run
+# (marths run --dashboard; domain 193); the screenshot is kept in
+# test-artifacts/dashboard.png of the build.
+marths_py_test(integration/test_dashboard.py Dashboard.test_operate_from_the_page dds 400
+  "MARTHS_ARTIFACT_DIR=${PROJECT_BINARY_DIR}/test-artifacts")
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
