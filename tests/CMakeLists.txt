@@ -231,6 +231,8 @@ marths_py_test(integration/test_parameters.py Parameters.test_change_while_runni
 # test-artifacts/dashboard.png of the build.
 marths_py_test(integration/test_dashboard.py Dashboard.test_operate_from_the_page dds 400
   "MARTHS_ARTIFACT_DIR=${PROJECT_BINARY_DIR}/test-artifacts")
+# With DDS Security: the launcher's identity commands, the monitor's only watches (domain 195).
+marths_py_test(integration/test_dashboard.py Dashboard.test_security_identities dds 300)
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)

@@ -1,6 +1,7 @@
 """The operator station in a real browser (Debian's headless Chromium through
 chromium-driver and python3-selenium), during a lockstep run of the paper
-example with ff+fb started with `marths run --dashboard PORT`, DDS domain 193.
+example with ff+fb started with `marths run --dashboard PORT`, DDS domain 193;
+and, over HTTP, the identities with DDS Security on (domain 195).
 
 - the page loads, its plots receive data (their point counts grow) and the
   step counter advances;
@@ -155,6 +156,79 @@ class Dashboard(lib.TmpDirTest):
             self.assertEqual(len(rows), 1)
             self.assertEqual(float(np.asarray(p["value"]).ravel()[rows[0]]), 0.5)
             self.assertEqual(int(np.asarray(p["step"]).ravel()[rows[0]]), s["parameter_changes"][0]["step"])
+
+    def test_security_identities(self):
+        """DDS Security on (domain 195): the launcher's identity (marths run
+        --dashboard) holds and resumes; the monitor's sees the test and its
+        plots and every command and change is refused with the reason."""
+        import urllib.error
+        import urllib.request
+        sec = os.path.join(self.tmp, "security")
+        r = subprocess.run(["bash", os.path.join(SRC, "scripts/make_security.sh"), sec, "--services",
+                            "numsub,controller,plant,recorder,monitor,launcher"], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        out = os.path.join(self.tmp, "run")
+        port, monitor_port = free_port(), free_port()
+        run = subprocess.Popen(
+            [MARTHS, "run", PAPER_EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress", "--security", sec,
+             "--dashboard", str(port), "--set", "test.domain_id=195", "--set", "test.duration=15 s",
+             "--set", "qos.lease=5s"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        monitor = None
+
+        def call(p, path, post=False):
+            req = urllib.request.Request(f"http://127.0.0.1:{p}{path}", data=b"" if post else None,
+                                         method="POST" if post else "GET")
+            try:
+                with urllib.request.urlopen(req, timeout=20) as f:
+                    return json.load(f)
+            except urllib.error.HTTPError as e:
+                return json.load(e)
+
+        def until(what, fn, seconds=60):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                try:
+                    v = fn()
+                    if v:
+                        return v
+                except (urllib.error.URLError, ConnectionError):
+                    pass
+                time.sleep(0.2)
+            self.fail(f"not within {seconds} s: {what}")
+
+        try:
+            test_yaml = os.path.join(out, "test.yaml")
+            until("test.yaml", lambda: os.path.exists(test_yaml))
+            monitor = subprocess.Popen([MARTHS, "dashboard", "--test", test_yaml, "--port", str(monitor_port),
+                                        "--security", sec, "--identity", "monitor"],
+                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            s = until("the monitor's page sees the run", lambda: (lambda j: j if j["test"]["phase"] == "running"
+                      and j["plots"]["t"] else None)(call(monitor_port, "/api/snapshot")))
+            self.assertIn("identity 'monitor' may not send commands or parameters", s["test"]["commands"])
+            self.assertIn("controller.velocity_limit", [p["name"] for p in s["parameters"]])
+            for path in ["/api/control/hold", "/api/control/abort", "/api/param?name=controller.ramp_hold&value=0.3"]:
+                a = call(monitor_port, path, post=True)
+                self.assertFalse(a["ok"], path)
+                self.assertIn("Not Allowed By Security", a["message"])
+            a = until("a hold from the launcher's page", lambda: (lambda j: j if j["ok"] else None)(
+                call(port, "/api/control/hold", post=True)))
+            self.assertIn("hold: test held", a["message"])
+            a = call(port, "/api/control/resume", post=True)
+            self.assertTrue(a["ok"], a)
+            stdout, stderr = run.communicate(timeout=300)
+        finally:
+            for p in (monitor, run):
+                if p and p.poll() is None:
+                    p.kill()
+                    p.communicate()
+        self.assertEqual(run.returncode, 0, stdout[-2000:] + stderr[-2000:])
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps_completed"], s["steps_planned"])
+        self.assertEqual(s["parameter_changes"], [])
+        codes = [e["code"] for e in s["events"]]
+        self.assertIn("held", codes)
+        self.assertIn("resumed", codes)
 
 
 if __name__ == "__main__":
