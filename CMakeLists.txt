@@ -10,6 +10,28 @@ endif()
 
 option(MARTHS_BUILD_TESTS "Build the tests" ON)
 option(MARTHS_WERROR "Treat warnings as errors" OFF)
+# AddressSanitizer + UndefinedBehaviorSanitizer on every target (a separate
+# build directory: scripts/sanitize.sh, preset `asan`).
+option(MARTHS_SANITIZE "Build with ASan and UBSan" OFF)
+# The libFuzzer targets of tests/fuzz (clang; implies MARTHS_SANITIZE; preset
+# `fuzz`, scripts/fuzz.sh).
+option(MARTHS_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(MARTHS_FUZZ OR MARTHS_SANITIZE)
+  # Any undefined behaviour stops the program (a finding, not a log line);
+  # libstdc++'s assertions check every operator[] and front()/back().
+  set(MARTHS_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_compile_options(${MARTHS_SANITIZER_FLAGS} -D_GLIBCXX_ASSERTIONS)
+  add_link_options(${MARTHS_SANITIZER_FLAGS})
+endif()
+if(MARTHS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MARTHS_FUZZ needs clang (libFuzzer): cmake --preset fuzz, or -DCMAKE_CXX_COMPILER=clang++ "
+      "-DCMAKE_C_COMPILER=clang")
+  endif()
+  # Coverage feedback from the project's own code, not only the targets.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # Every dependency is a Debian package (scripts/setup.sh installs them).
 find_package(CycloneDDS REQUIRED)
@@ -90,4 +112,7 @@ file(WRITE ${PROJECT_BINARY_DIR}/controller_links.txt "${controller_links}")
 if(MARTHS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(MARTHS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -51,6 +51,9 @@ static_assert(static_cast<int>(Phase::idle) == marths_PHASE_IDLE && static_cast<
               static_cast<int>(Phase::ramp_down) == marths_PHASE_RAMP_DOWN &&
               static_cast<int>(Phase::done) == marths_PHASE_DONE && static_cast<int>(Phase::aborted) == marths_PHASE_ABORTED,
               "Phase mirrors marths_TestPhase");
+static_assert(kCommandStart == marths_CMD_START && kCommandHold == marths_CMD_HOLD &&
+                  kCommandResume == marths_CMD_RESUME && kCommandAbort == marths_CMD_ABORT,
+              "input_after_start reads marths_TestCommand");
 
 // The controller works with the nominal geometry; the plant's as-built
 // geometry differs by the pin errors (what calibration will correct).
@@ -295,10 +298,8 @@ class Controller {
   void poll_commands() noexcept {
     marths_TestControl c;
     while (node_.next_command(c)) {
-      if (c.command == marths_CMD_START) continue;  // the START we run on (transient-local)
-      const Input in = c.command == marths_CMD_HOLD ? Input::hold
-                       : c.command == marths_CMD_RESUME ? Input::resume
-                                                        : Input::abort;
+      Input in = Input::abort;
+      if (!input_after_start(c.command, in)) continue;  // the START we run on (transient-local)
       const Transition tr = loop_.control(in);
       if (!tr.accepted) {
         if (tr.refusal) {  // none: already stopping

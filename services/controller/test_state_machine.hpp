@@ -86,6 +86,18 @@ constexpr const char* to_string(Input i) noexcept {
   return "?";
 }
 
+// TestControl's command after the start, by the value of marths_TestCommand
+// in idl/marths.idl (START 0, HOLD 1, RESUME 2, ABORT 3; checked in the
+// node): START is the one the test runs on and gives nothing; any other
+// value, known or not, is an operator's input, and one that is not HOLD or
+// RESUME is read as ABORT, the side on which nothing moves but to rest.
+inline constexpr std::int64_t kCommandStart = 0, kCommandHold = 1, kCommandResume = 2, kCommandAbort = 3;
+constexpr bool input_after_start(std::int64_t command, Input& in) noexcept {
+  if (command == kCommandStart) return false;
+  in = command == kCommandHold ? Input::hold : command == kCommandResume ? Input::resume : Input::abort;
+  return true;
+}
+
 constexpr bool is_final(Phase p) noexcept { return p == Phase::done || p == Phase::aborted; }
 
 // The transition function. Real-time safe (constexpr, no allocation).

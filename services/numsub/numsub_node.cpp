@@ -19,15 +19,10 @@
 #include "common/ground_motion.hpp"
 #include "common/dds/node.hpp"
 #include "services/numsub/numsub_model.hpp"
+#include "services/numsub/restoring_check.hpp"
 
 namespace marths::numsub {
 namespace {
-
-bool all_finite(const double (&v)[6]) {
-  for (double x : v)
-    if (!std::isfinite(x)) return false;
-  return true;
-}
 
 int run(Node& node) {
   const TestDefinition& t = node.test();
@@ -141,8 +136,11 @@ int run(Node& node) {
     while (n_got < n_if) {
       while (n_got < n_if && restoring_reader.take(rest)) {
         const long i = site_index(rest.site);
-        if (i < 0) continue;
-        if (rest.test_hash != t.hash) {
+        const RestoringVerdict verdict =
+            check_restoring({i, rest.step, rest.test_hash, rest.x_meas, rest.r_meas}, t.hash, k,
+                            i >= 0 && got[static_cast<std::size_t>(i)]);
+        if (verdict == RestoringVerdict::other_site || verdict == RestoringVerdict::stale) continue;
+        if (verdict == RestoringVerdict::foreign) {
           node.event(marths_SEVERITY_FATAL, "foreign_sample",
                      fmt::format("Restoring({}) of site {}, definition {:016x}, this test is {:016x}: refused; stopping",
                                  rest.step, rest.site, rest.test_hash, t.hash),
@@ -150,11 +148,10 @@ int run(Node& node) {
           status = 6;
           break;
         }
-        if (rest.step < k || got[static_cast<std::size_t>(i)]) continue;
         restoring_stats.samples.fetch_add(1, std::memory_order_relaxed);
         if (rest.step > k) restoring_stats.index_gaps.fetch_add(static_cast<std::uint32_t>(rest.step - k));
         restoring_stats.latency.add(wall_ns() - rest.send_time_ns);
-        if (!all_finite(rest.r_meas) || !all_finite(rest.x_meas)) {
+        if (verdict == RestoringVerdict::non_finite) {
           node.event(marths_SEVERITY_ERROR, "non_finite",
                      fmt::format("Restoring({}) of site {} has a non-finite value; stopping before integrating it", k,
                                  rest.site),

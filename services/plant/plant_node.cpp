@@ -21,6 +21,7 @@
 #include "common/dds/node.hpp"
 #include "common/dds/security.hpp"
 #include "common/lbcb_geometry.hpp"
+#include "services/plant/command_check.hpp"
 #include "services/plant/lbcb_config.hpp"
 #include "services/plant/lbcb_plant.hpp"
 #include "services/plant/plant_model.hpp"
@@ -202,19 +203,15 @@ class PlantNode {
 
   void note_command(const marths_ActuatorCommand& c) noexcept {
     command_stats_.samples.fetch_add(1, std::memory_order_relaxed);
-    if (c.test_hash != t_.hash) {
+    const CommandCheck check = check_command(c.test_hash, c.tick, c.stroke_cmd, t_.hash, applied_tick_);
+    if (check.verdict == CommandVerdict::foreign) {
       foreign_hash_.store(c.test_hash, std::memory_order_relaxed);
       foreign_.fetch_add(1, std::memory_order_release);  // never applied, nor counted as the last command
       return;
     }
-    if (applied_tick_ > 0 && c.tick > applied_tick_ + 1) {
-      command_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(c.tick - applied_tick_ - 1),
-                                          std::memory_order_relaxed);
-    }
+    if (check.gap > 0) command_stats_.index_gaps.fetch_add(static_cast<std::uint32_t>(check.gap), std::memory_order_relaxed);
     command_stats_.latency.add(wall_ns() - c.send_time_ns);
-    bool finite = true;
-    for (double s : c.stroke_cmd) finite = finite && std::isfinite(s);
-    if (!finite) {
+    if (check.verdict == CommandVerdict::non_finite) {
       rejected_tick_.store(c.tick, std::memory_order_relaxed);
       rejected_.fetch_add(1, std::memory_order_release);  // never move on a non-finite command: keep the last one
       return;

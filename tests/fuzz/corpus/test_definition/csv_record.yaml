@@ -1,0 +1,3 @@
+test: {name: t1}
+ground_motion: {file: record.csv}
+plant: {lbcb: {pins: pins.txt}}

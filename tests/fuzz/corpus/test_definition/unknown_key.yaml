@@ -1,0 +1,4 @@
+test: {name: t1}
+ground_motion: {file: record.AT2}
+plant: {lbcb: {pins: pins.txt}}
+qos: {deadline_factr: 4}
