@@ -144,16 +144,22 @@ class Fields {
     const std::filesystem::path from = override_keys().count(field(key)) ? std::filesystem::current_path() : base;
     const std::filesystem::path abs = p.is_absolute() ? p : (from / p).lexically_normal();
     if (!std::filesystem::exists(abs)) fail(field(key), fmt::format("'{}' does not exist", abs.string()), raw(key));
+    // The definition's hash reads every file it names: a device or a FIFO
+    // (/dev/zero, /dev/stdin) would never end.
+    if (!std::filesystem::is_regular_file(abs)) {
+      fail(field(key), fmt::format("'{}' is not a regular file", abs.string()), raw(key));
+    }
     return abs;
   }
 
   bool boolean(const std::string& key, bool def) {
     const YAML::Node n = raw(key);
     if (!n) return def;
+    if (!n.IsScalar()) fail(field(key), "must be true or false, not a list or mapping", n);
     try {
       return n.as<bool>();
     } catch (const YAML::Exception&) {
-      fail(field(key), fmt::format("'{}' is not true or false", n.as<std::string>()), n);
+      fail(field(key), fmt::format("'{}' is not true or false", n.Scalar()), n);
     }
   }
 
@@ -171,7 +177,10 @@ class Fields {
   void finish() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
+      // YAML allows a list or a mapping as a key ("? [a, b]: 1"); no key of
+      // the schema is one.
+      if (!kv.first.IsScalar()) fail(path_.empty() ? "(top level)" : path_, "a key must be a plain name", kv.first);
+      const std::string key = kv.first.Scalar();
       if (!used_.count(key)) {
         const bool from_set = override_keys().count(field(key)) > 0;
         fail(field(key),

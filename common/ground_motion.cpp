@@ -351,6 +351,8 @@ GroundMotion parse_csv(std::istream& in, const std::string& name, double scale) 
     } else if (k == 1) {
       step = t - t_prev;
       if (!(step > 0.0)) fail(name, lineno, "time does not increase in row " + quote(line));
+      // Two finite times can still be further apart than a double holds.
+      if (!std::isfinite(step)) fail(name, lineno, "time step overflows in row " + quote(line));
     } else {
       // 1% of a step: far above the rounding of printed times, far below a
       // dropped or duplicated row, which is what this check is for.
@@ -371,6 +373,11 @@ GroundMotion parse_csv(std::istream& in, const std::string& name, double scale) 
   // The record is taken to start at its first row. The step comes from the
   // whole span so that rounding of the first two printed times is averaged out.
   gm.dt = (t_prev - t0) / static_cast<double>(gm.accel.size() - 1);
+  if (!std::isfinite(gm.dt) || !(gm.dt > 0.0)) {
+    std::ostringstream msg;
+    msg << "the time span " << t0 << " .. " << t_prev << " s gives no finite, positive time step";
+    fail(name, lineno, msg.str());
+  }
   return gm;
 }
 

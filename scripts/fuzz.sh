@@ -11,7 +11,8 @@
 #
 # Limits per input: MARTHS_FUZZ_TIMEOUT s (10), MARTHS_FUZZ_RSS_MB (1024) for
 # the process, MARTHS_FUZZ_MALLOC_MB (512) for one allocation, inputs of at
-# most MARTHS_FUZZ_MAX_LEN bytes (16384). docs/fuzzing.md.
+# most MARTHS_FUZZ_MAX_LEN bytes (16384). MARTHS_FUZZ_NO_BUILD=1 runs the
+# targets build-fuzz/ has without building. docs/fuzzing.md.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-20}
@@ -21,8 +22,10 @@ rss_mb=${MARTHS_FUZZ_RSS_MB:-1024}
 malloc_mb=${MARTHS_FUZZ_MALLOC_MB:-512}
 max_len=${MARTHS_FUZZ_MAX_LEN:-16384}
 
-cmake --preset fuzz >/dev/null || exit 2
-cmake --build build-fuzz --target marths_fuzz_targets -j"$(nproc)" || exit 2
+if [ -z "${MARTHS_FUZZ_NO_BUILD:-}" ]; then  # set: run what build-fuzz/ has
+  cmake --preset fuzz >/dev/null || exit 2
+  cmake --build build-fuzz --target marths_fuzz_targets -j"$(nproc)" || exit 2
+fi
 
 bin=build-fuzz/fuzz
 targets=("$@")

@@ -225,10 +225,20 @@ marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
 
+# What each loop service does with a received sample (the plant's command,
+# numsub's Restoring, the controller's TestControl), as the nodes call it.
+marths_test(test_sample_checks unit unit/test_sample_checks.cpp)
+target_include_directories(test_sample_checks PRIVATE ${PROJECT_SOURCE_DIR})
+
+# The inputs the fuzz targets (tests/fuzz) found, each refused with its error.
+marths_test(test_fuzz_findings unit unit/test_fuzz_findings.cpp ${PROJECT_SOURCE_DIR}/services/marths/hosts.cpp)
+target_include_directories(test_fuzz_findings PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(test_fuzz_findings PRIVATE marths_numsub_model marths_controller_model marths_dds)
+
 # The layout's rules: what the loop's processes include and link, and that a
 # pure unit test links no DDS.
 set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
-  test_lbcb_kinematics test_controller_model)
+  test_lbcb_kinematics test_controller_model test_sample_checks)
 set(pure_files "")
 foreach(t ${MARTHS_PURE_TESTS})
   list(APPEND pure_files $<TARGET_FILE:${t}>)

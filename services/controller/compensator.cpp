@@ -31,7 +31,12 @@ Compensator make_compensator(const std::string& mode, const std::filesystem::pat
   Compensator c;
   if (mode == "feedforward" || mode == "ff+fb") {  // ff+fb: the feedback is services/controller/feedback.hpp
     if (model.empty()) throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model", mode));
-    c = Compensator(formats::read_feedforward(model), sim_dt);
+    const formats::Feedforward ff = formats::read_feedforward(model);
+    try {
+      c = Compensator(ff, sim_dt);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(fmt::format("{}: {}", model.string(), e.what()));
+    }
   } else if (mode == "extrapolation") {  // the classical baseline (baseline_compensator.hpp)
     if (model.empty()) throw std::runtime_error("controller.compensation extrapolation needs controller.model");
     c = Compensator(load_extrapolation(model), sim_dt);

@@ -153,7 +153,13 @@ void Feedback::update(const Vec6& e, Vec6& u) noexcept {
 Feedback make_feedback(const std::string& mode, const std::filesystem::path& model, double control_dt) {
   if (mode != "ff+fb") return Feedback();
   if (model.empty()) throw std::runtime_error("controller.compensation ff+fb needs controller.model (marths design --weights)");
-  return Feedback(formats::read_feedback(model), control_dt);
+  const formats::FeedbackGains gains = formats::read_feedback(model);
+  try {
+    return Feedback(gains, control_dt);
+  } catch (const std::runtime_error& e) {
+    // The block says what is wrong; the operator needs to know in which file.
+    throw std::runtime_error(fmt::format("{}: {}", model.string(), e.what()));
+  }
 }
 
 }  // namespace marths::controller

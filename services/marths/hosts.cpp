@@ -69,7 +69,9 @@ class Map {
   }
   void finish() const {
     for (const auto& kv : n_) {
-      const std::string k = kv.first.as<std::string>();
+      // YAML allows a list or a mapping as a key ("? [a, b]: 1"); no key here is one.
+      if (!kv.first.IsScalar()) fail(path_.empty() ? "(top level)" : path_, "a key must be a plain name", kv.first);
+      const std::string k = kv.first.Scalar();
       if (!known_.count(k)) {
         std::vector<std::string> names(known_.begin(), known_.end());
         fail(field(k), fmt::format("unknown key (known here: {})", fmt::join(names, ", ")), kv.first);
@@ -158,7 +160,8 @@ Deployment load_deployment(const std::filesystem::path& file) {
   std::map<std::string, std::string> placed;  // service -> host
   for (const auto& kv : hosts) {
     Host h;
-    h.name = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) top.fail("hosts", "a host's name must be a plain name, not a list or mapping", kv.first);
+    h.name = kv.first.Scalar();
     const std::string path = "hosts." + h.name;
     if (h.name.empty() || h.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_") !=
                               std::string::npos)
@@ -175,6 +178,9 @@ Deployment load_deployment(const std::filesystem::path& file) {
       h.dds_file = resolve(dds);
       if (!std::filesystem::exists(h.dds_file))
         m.fail(m.field("dds"), fmt::format("'{}' is not loopback, lan or wan, and no such file exists", dds), m.get("dds"));
+      // It is read whole for the host's profile: a device (/dev/zero) would never end.
+      if (!std::filesystem::is_regular_file(h.dds_file))
+        m.fail(m.field("dds"), fmt::format("'{}' is not a regular file (a Cyclone DDS XML file)", dds), m.get("dds"));
     }
     if ((h.dds == "lan" || h.dds == "wan")) {
       if (h.address.empty()) m.fail(m.field("address"), fmt::format("is required with dds: {}", h.dds), kv.second);
@@ -182,10 +188,11 @@ Deployment load_deployment(const std::filesystem::path& file) {
         m.fail(m.field("address"), fmt::format("'{}' is not an IPv4 address", h.address), m.get("address"));
     }
     if (const YAML::Node r = m.get("remote_shell")) {
+      if (!r.IsScalar()) m.fail(m.field("remote_shell"), "must be true or false, not a list or mapping", r);
       try {
         h.remote_shell = r.as<bool>();
       } catch (const YAML::Exception&) {
-        m.fail(m.field("remote_shell"), fmt::format("'{}' is not true or false", r.as<std::string>()), r);
+        m.fail(m.field("remote_shell"), fmt::format("'{}' is not true or false", r.Scalar()), r);
       }
     } else {
       // ssh runs its command line through the remote user's shell.

@@ -1,5 +1,7 @@
 #include "services/numsub/structure_models.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -115,6 +117,10 @@ void Structure::validate() const {
   }
 }
 
+namespace {
+constexpr long kMaxMatrixMarketSize = 10000000;
+}  // namespace
+
 SparseMat read_matrix_market(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open");
@@ -150,11 +156,19 @@ SparseMat read_matrix_market(const std::string& path) {
     if (!(ss >> rows >> cols >> nnz) || rows <= 0 || cols <= 0 || nnz < 0) {
       fail("bad size line '" + line + "'");
     }
+    // The test definition's check of the header allows as many; Eigen's
+    // indices are int, and the matrix's index arrays are allocated from it.
+    if (rows > kMaxMatrixMarketSize || cols > kMaxMatrixMarketSize) {
+      fail("size " + std::to_string(rows) + " x " + std::to_string(cols) + " is larger than " +
+           std::to_string(kMaxMatrixMarketSize) + " x " + std::to_string(kMaxMatrixMarketSize));
+    }
     break;
   }
   if (rows < 0) fail("missing size line");
   std::vector<Eigen::Triplet<double>> t;
-  t.reserve(static_cast<std::size_t>(sym ? 2 * nnz : nnz));
+  // A corrupt nnz must not allocate before the entries prove it: the
+  // vector grows with what is read.
+  t.reserve(static_cast<std::size_t>(std::min(nnz, 1L << 20) * (sym ? 2 : 1)));
   long read = 0;
   while (read < nnz && std::getline(in, line)) {
     ++lineno;

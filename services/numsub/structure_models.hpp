@@ -45,7 +45,8 @@ struct Structure {
 
 // Matrix Market "coordinate real general|symmetric" (also "integer"). Symmetric
 // files store one triangle; the other is mirrored. Errors name the file and the
-// line. Throws std::runtime_error (I/O, format) with "path:line: ...".
+// line. Throws std::runtime_error (I/O, format, a size past 10 000 000 rows or
+// columns) with "path:line: ...".
 SparseMat read_matrix_market(const std::string& path);
 
 // Shear building: floor i (0 = first floor) has mass masses[i] and the story

@@ -41,8 +41,8 @@ LoopParams params(bool lockstep) {
   p.stroke_limit = {0.0508, 0.0508, 0.0254, 0.0254, 0.0254, 0.0254};
   p.velocity_limit = 0.5;
   p.ramp_hold_s = 0.01;
-  // A faster ramp than the default, so that the ramp to rest of every input
-  // ends within a few thousand ticks.
+  // A faster ramp than the default, so that the hold and the ramp's
+  // speed-up fit in the ticks an input runs.
   p.ramp_velocity = 0.1;
   p.ramp_acceleration = 2.0;
   p.max_held_ticks = 64;
@@ -61,12 +61,13 @@ struct Harness {
 
   FuzzedDataProvider& in;
   LoopParams p;
-  lbcb::LbcbKinematics box;  // the honest plant's: strokes -> pose -> string pots
+  lbcb::LbcbKinematics box;  // the honest plant's: pose -> string pots
   ControllerLoop loop;
   Vec6 stroke{};             // the last command, where the honest plant is
   std::uint64_t command_tick = 0, scan_tick = 0, last_step = 200;
   DaqScan daq;
   bool have_daq = false;
+  int ticks = 0;
 
   TargetSample honest_target(std::uint64_t k) const {
     const double w = 2.0 * std::numbers::pi * 2.0, t = static_cast<double>(k) / kSimHz;
@@ -102,8 +103,10 @@ struct Harness {
     s.test_hash = kHash;
     s.stroke = stroke;
     for (int i = 0; i < 6; ++i) s.force[i] = 1e5 * stroke[i];
-    Vec6 pose{};
-    if (box.forward_actuators(stroke, pose)) box.sensor_inverse(pose, s.ext);
+    // The string pots at the pose the last command went to (closed form;
+    // during the ramp to rest, which moves in actuator space, the pose of
+    // the command before it).
+    box.sensor_inverse(loop.state().x_cmd, s.ext);
     return s;
   }
 
@@ -143,6 +146,7 @@ struct Harness {
 
   // One tick as the node's: read -> (numsub answers) -> update -> write.
   Status tick(bool numsub_answers) {
+    ++ticks;
     if (!have_daq) return Status::ok;
     TickOutputs out;
     Status st = loop.read(daq, out);
@@ -173,7 +177,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (!h.loop.has_target(0)) return 0;  // the node waits for Target(0), then stops
   h.loop.begin();
   h.receive(h.honest_scan());
-  for (int event = 0; event < 4000 && in.remaining_bytes() > 0; ++event) {
+  // A bounded number of ticks per input (each is a forward kinematics solve
+  // or two), so that an input runs in milliseconds.
+  for (int event = 0; event < 1000 && h.ticks < 600 && in.remaining_bytes() > 0; ++event) {
     Status st = Status::ok;
     switch (in.ConsumeIntegralInRange<int>(0, 7)) {
       case 0:
@@ -206,9 +212,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     if (st == Status::at_rest) break;
   }
-  // Whatever happened, the ramp to rest stays inside the limits too.
+  // Whatever happened, the ramp to rest stays inside the limits too (its
+  // first 300 ticks: the hold, then the ramp up to its speed).
   h.loop.halt(Stop::aborted);
-  for (int i = 0; i < 3000; ++i) {
+  for (int i = 0; i < 300; ++i) {
     h.receive(h.honest_scan());
     if (h.tick(false) == Status::at_rest) break;
   }

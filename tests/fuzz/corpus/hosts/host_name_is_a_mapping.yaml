@@ -1,0 +1,4 @@
+deployment: {name: a}
+hosts:
+  ? {x: 1}
+  : {dds: loopback, services: [plant]}

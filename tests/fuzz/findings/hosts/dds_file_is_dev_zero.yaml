@@ -1,0 +1,3 @@
+deployment: {name: a}
+hosts:
+  here: {dds: /dev/zero, services: [plant]}

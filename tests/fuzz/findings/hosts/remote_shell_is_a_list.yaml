@@ -1,0 +1,3 @@
+deployment: {name: a}
+hosts:
+  here: {dds: loopback, remote_shell: [yes], services: [plant]}

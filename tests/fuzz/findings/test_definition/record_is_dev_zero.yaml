@@ -1,0 +1,3 @@
+test: {name: a}
+ground_motion: {file: /dev/zero}
+plant: {lbcb: {pins: pins.txt}}
