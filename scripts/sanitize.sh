@@ -9,7 +9,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake --preset asan >/dev/null
-cmake --build build-asan -j"$(nproc)"
+# MARTHS_SANITIZE_TARGETS="test_formats test_config": build only those (and
+# give ctest a matching -R), for a quick look at a few tests.
+if [ -n "${MARTHS_SANITIZE_TARGETS:-}" ]; then
+  # shellcheck disable=SC2086
+  cmake --build build-asan -j"$(nproc)" --target ${MARTHS_SANITIZE_TARGETS}
+else
+  cmake --build build-asan -j"$(nproc)"
+fi
 # Leaks are reported at exit; halt_on_error: the first report fails the test.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:halt_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"

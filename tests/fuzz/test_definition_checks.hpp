@@ -64,7 +64,14 @@ inline void check_definition(const TestDefinition& t) {
 
 // The files a definition refers to, relative to it (the corpora's names).
 inline void definition_fixtures() {
-  fixture("ground_motions/I-ELC180.AT2", "record.AT2");
+  // A short record (2 s of a 2 Hz sine at 0.01 s): the definition hashes
+  // every file it names, and a whole record would be most of each run.
+  if (!std::filesystem::exists(work_dir() / "record.AT2")) {
+    std::ofstream out(work_dir() / "record.AT2");
+    out << "PEER NGA STRONG MOTION DATABASE RECORD\nfuzz fixture\nACCELERATION TIME SERIES IN UNITS OF G\n"
+           "NPTS=    200, DT=   .0100 SEC\n";
+    for (int i = 0; i < 200; ++i) out << 0.1 * std::sin(0.04 * M_PI * i) << (i % 5 == 4 ? "\n" : " ");
+  }
   fixture("ground_motions/elcentro_chopra_0p02s.csv", "record.csv");
   fixture("lbcb/small_lbcb_pin_positions_in.txt", "pins.txt");
   fixture("lbcb/small_lbcb_calibration.yaml", "calibration.yaml");
