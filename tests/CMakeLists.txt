@@ -267,10 +267,20 @@ foreach(name simapp_si_matches_numsub simapp_explicit_newmark_matches_numsub_rms
   marths_py_test(integration/test_openfresco.py OpenFresco.test_${name} dds 300)
 endforeach()
 
+# What each loop service does with a received sample (the plant's command,
+# numsub's Restoring, the controller's TestControl), as the nodes call it.
+marths_test(test_sample_checks unit unit/test_sample_checks.cpp)
+target_include_directories(test_sample_checks PRIVATE ${PROJECT_SOURCE_DIR})
+
+# The inputs the fuzz targets (tests/fuzz) found, each refused with its error.
+marths_test(test_fuzz_findings unit unit/test_fuzz_findings.cpp ${PROJECT_SOURCE_DIR}/services/marths/hosts.cpp)
+target_include_directories(test_fuzz_findings PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(test_fuzz_findings PRIVATE marths_numsub_model marths_controller_model marths_dds)
+
 # The layout's rules: what the loop's processes include and link, and that a
 # pure unit test links no DDS.
 set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
-  test_lbcb_kinematics test_controller_model test_openfresco_protocol test_udp_layout)
+  test_lbcb_kinematics test_controller_model test_openfresco_protocol test_udp_layout test_sample_checks)
 set(pure_files "")
 foreach(t ${MARTHS_PURE_TESTS})
   list(APPEND pure_files $<TARGET_FILE:${t}>)
