@@ -265,10 +265,14 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     // ff+fb: that feedforward plus the LQG feedback of marths design --weights;
     // extrapolation: the classical baseline, the target extrapolated over
     // the model's delay (services/controller/baseline_compensator.hpp).
-    t.controller.compensation = f.text("compensation", "none", {"none", "feedforward", "ff+fb", "extrapolation"});
+    // benchmark_sample: the RTHS benchmark's sample controller (phase lead
+    // and PI, services/controller/benchmark_sample.hpp); needs no model.
+    t.controller.compensation =
+        f.text("compensation", "none", {"none", "feedforward", "ff+fb", "extrapolation", "benchmark_sample"});
     t.controller.derivative_lowpass_hz = f.number("derivative_lowpass", 0.0, "frequency", 0.0, 1e4);
     t.controller.model = f.path("model", base, "", false);
-    if (t.controller.compensation != "none" && t.controller.model.empty()) {
+    if (t.controller.compensation != "none" && t.controller.compensation != "benchmark_sample" &&
+        t.controller.model.empty()) {
       f.fail(f.field("compensation"),
              fmt::format("'{}' needs controller.model (marths design's output or marths sysid's model.json)",
                          t.controller.compensation),
@@ -310,7 +314,11 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
       const Array6 b1 = a.array6("beta1", Array6{d.beta1, d.beta1, d.beta1, d.beta1, d.beta1, d.beta1}, "number", 0.0, 1e9);
       const Array6 b2 = a.array6("beta2", Array6{d.beta2, d.beta2, d.beta2, d.beta2, d.beta2, d.beta2}, "number", 0.0, 1e12, true);
       const Array6 kp = a.array6("kp", Array6{d.kp, d.kp, d.kp, d.kp, d.kp, d.kp}, "number", 0.0, 1000.0, true);
-      for (int i = 0; i < 6; ++i) t.plant.actuator[i] = {a1b0[i], a2[i], a3[i], b1[i], b2[i], kp[i]};
+      // gain: x = gain T(s) x_cmd, the RTHS benchmark's transfer-system gain
+      // (the closed loop's static gain is gain, not one); axis model only.
+      const Array6 gain = a.array6("gain", Array6{1, 1, 1, 1, 1, 1}, "number", 0.0, 100.0, true);
+      if (lbcb && a.has("gain")) a.fail(a.field("gain"), "applies to plant.model axis", a.raw("gain"));
+      for (int i = 0; i < 6; ++i) t.plant.actuator[i] = {a1b0[i], a2[i], a3[i], b1[i], b2[i], kp[i], gain[i]};
       a.finish();
     }
     if (lbcb) {
@@ -386,6 +394,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
         t.plant.uncertainty = true;
         t.plant.uncertainty_seed = static_cast<std::uint64_t>(u.integer("seed", 0, 0, (1LL << 62)));
       }
+      // The specimen stiffness's std in N/m (the benchmark's 50e3 N/m on its
+      // k_e); absent: 20 % of the nominal (services/plant/uncertainty.hpp).
+      t.plant.uncertainty_stiffness_std = u.number("stiffness_std", 0.0, "stiffness", 0.0, 1e12);
       u.finish();
     }
     f.finish();
@@ -420,6 +431,11 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.sysid.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
     t.sysid.segment_s = f.number("segment", 2.0, "time", 0.0, 1e4, true);
     t.sysid.order = static_cast<int>(f.integer("order", 4, 1, 20));
+    f.finish();
+  }
+  {
+    Fields f = top.sub("evaluation");
+    t.evaluation.benchmark_j = f.boolean("benchmark_j", false);
     f.finish();
   }
   top.finish();

@@ -25,6 +25,9 @@ using Array6 = std::array<double, 6>;
 struct ActuatorConfig {
   double a1b0 = 2.1283e13, a2 = 4.2297e6, a3 = 3.3, beta1 = 425.0, beta2 = 9.9976e4;
   double kp = 1.4;
+  // The benchmark's transfer-system gain (command to displacement, 1.0261
+  // there); plant.model axis only.
+  double gain = 1.0;
 };
 
 struct SensorConfig {
@@ -187,6 +190,7 @@ struct TestDefinition {
     // uncertainty (services/plant/uncertainty.hpp) with it; absent: nominal.
     bool uncertainty = false;
     std::uint64_t uncertainty_seed = 0;
+    double uncertainty_stiffness_std = 0.0;  // N/m; 0: relative, 20 %
   } plant;
 
   struct Qos {
@@ -223,6 +227,12 @@ struct TestDefinition {
     double segment_s = 2.0;                   // Welch segment (Hann, 50 % overlap)
     int order = 4;                            // common denominator order per output
   } sysid;
+
+  // evaluation.benchmark_j: the run's summary gives the RTHS benchmark's
+  // criteria J1..J9 against the whole structure (services/marths/benchmark_eval.hpp).
+  struct Evaluation {
+    bool benchmark_j = false;
+  } evaluation;
 
   std::string canonical_yaml;  // the definition after --set, as YAML
   // FNV-1a of the values after --set, with each referenced file (record,

@@ -65,4 +65,59 @@ double delay_s(std::span<const double> meas, std::span<const double> target, dou
   return (static_cast<double>(best) + frac) * dt;
 }
 
+double normalised_rms_pct(std::span<const double> meas, std::span<const double> ref) {
+  same_size(meas, ref);
+  const auto n = meas.size();
+  if (n == 0) return 0.0;
+  double me = 0.0, mr = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    me += meas[i] - ref[i];
+    mr += ref[i];
+  }
+  me /= static_cast<double>(n);
+  mr /= static_cast<double>(n);
+  double se = 0.0, sr = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = meas[i] - ref[i] - me, r = ref[i] - mr;
+    se += e * e;
+    sr += r * r;
+  }
+  if (sr == 0.0) return se == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
+  return std::sqrt(se / sr) * 100.0;
+}
+
+double benchmark_j1_ms(std::span<const double> meas, std::span<const double> ref, double dt, int max_lag) {
+  same_size(meas, ref);
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw std::invalid_argument("metrics::benchmark_j1_ms: dt must be > 0");
+  if (max_lag < 0) throw std::invalid_argument("metrics::benchmark_j1_ms: max_lag must be >= 0");
+  const auto n = meas.size();
+  std::size_t best = 0;
+  double best_c = -std::numeric_limits<double>::infinity();
+  for (std::size_t lag = 0; lag <= static_cast<std::size_t>(max_lag) && lag < n; ++lag) {
+    double c = 0.0;
+    for (std::size_t i = 0; i + lag < n; ++i) c += meas[i + lag] * ref[i];
+    if (c > best_c) {
+      best_c = c;
+      best = lag;
+    }
+  }
+  return std::round(static_cast<double>(best) * dt * 1e4) / 10.0;
+}
+
+BenchmarkJ benchmark_j(std::span<const double> x_m, std::span<const double> x_t,
+                       const std::array<std::span<const double>, 3>& hybrid,
+                       const std::array<std::span<const double>, 3>& reference, double dt) {
+  BenchmarkJ j{};
+  j[0] = benchmark_j1_ms(x_m, x_t, dt);
+  j[1] = normalised_rms_pct(x_m, x_t);
+  j[2] = peak_error_pct(x_m, x_t);
+  j[3] = normalised_rms_pct(hybrid[0], reference[0]);
+  j[4] = peak_error_pct(hybrid[0], reference[0]);
+  j[5] = normalised_rms_pct(hybrid[1], reference[1]);
+  j[6] = normalised_rms_pct(hybrid[2], reference[2]);
+  j[7] = peak_error_pct(hybrid[1], reference[1]);
+  j[8] = peak_error_pct(hybrid[2], reference[2]);
+  return j;
+}
+
 }  // namespace marths::metrics

@@ -1,6 +1,7 @@
 // Tracking metrics of a test, as pure functions over recorded signals.
 #pragma once
 
+#include <array>
 #include <span>
 
 namespace marths::metrics {
@@ -19,5 +20,33 @@ double peak_error_pct(std::span<const double> meas, std::span<const double> targ
 // Positive: meas lags target.
 double delay_s(std::span<const double> meas, std::span<const double> target, double dt,
                double max_lag_s = 0.1);
+
+// ---- The RTHS benchmark's evaluation criteria (Silva et al. 2020, its
+// F4_evaluation.m; data/rths_benchmark/README.distributed.md) ----
+
+// std(meas - ref) / std(ref) * 100 %, std about each signal's own mean (the
+// normalisation of J2, J4, J6, J7; N or N - 1 cancels). 0 for a constant ref
+// with a constant error, +inf for a constant ref otherwise.
+double normalised_rms_pct(std::span<const double> meas, std::span<const double> ref);
+
+// J1: the lag k (0..max_lag samples) at which sum_n meas[n + k] ref[n] is
+// largest, as a time in ms rounded to 0.1 ms. A whole number of samples:
+// dt is its resolution (the benchmark's 1/4096 s; the record's step here).
+double benchmark_j1_ms(std::span<const double> meas, std::span<const double> ref, double dt,
+                       int max_lag = 49);
+
+// J1..J9 of one run, index 0 = J1. The floors' displacements relative to
+// the ground, floor 1 first:
+//   x_m, x_t   the specimen's measured displacement and its target
+//              (numsub's floor 1 of the step the measurement answers)
+//   hybrid     the hybrid result (numsub's floors)
+//   reference  the whole structure, unpartitioned
+// J1 delay x_m vs x_t (ms); J2 normalised RMS of x_m - x_t, J3 its peak
+// ratio (%); J4 / J5 the same for hybrid floor 1 vs the reference's, J6 / J7
+// normalised RMS of floors 2 and 3, J8 / J9 their peak ratios (%).
+using BenchmarkJ = std::array<double, 9>;
+BenchmarkJ benchmark_j(std::span<const double> x_m, std::span<const double> x_t,
+                       const std::array<std::span<const double>, 3>& hybrid,
+                       const std::array<std::span<const double>, 3>& reference, double dt);
 
 }  // namespace marths::metrics

@@ -80,9 +80,33 @@ def metrics(meas, target, dt):
     e = meas - target
     rms = np.sqrt(np.sum(e**2) / np.sum(target**2)) * 100.0  # Eq. 5
     peak = np.max(np.abs(e)) / np.max(np.abs(target)) * 100.0
-    j2 = peak  # benchmark J2: peak error / peak target
-    j3 = np.sqrt(np.mean(e**2)) / np.sqrt(np.mean(target**2)) * 100.0  # benchmark J3
+    j2 = np.std(e) / np.std(target) * 100.0  # benchmark J2: std-normalised RMS (F4_evaluation.m)
+    j3 = peak  # benchmark J3: peak error / peak target
     return {"rms": rms, "peak": peak, "j1_ms": delay_s(meas, target, dt) * 1e3, "j2": j2, "j3": j3}
+
+
+def benchmark_lines(out):
+    """The RTHS benchmark's J1..J9 of the run (summary.json's benchmark_j,
+    evaluation.benchmark_j), beside Eq. 5; nothing when it was not asked."""
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        return []
+    import json
+    with open(path) as fh:
+        b = json.load(fh).get("benchmark_j")
+    if not b:
+        return []
+    if "error" in b:
+        return ["", f"RTHS benchmark criteria not computed: {b['error']}"]
+    c = b["criteria"]
+    fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+    return ["", f"RTHS benchmark criteria over {b['steps']} steps ({'whole record' if b['complete'] else 'stopped early'}; "
+            f"reference: {b['reference']})", "",
+            "| J1 ms | J2 % | J3 % | J4 % | J5 % | J6 % | J7 % | J8 % | J9 % |", "|---|---|---|---|---|---|---|---|---|",
+            "| " + " | ".join(f"{c['J1']:.1f}" if k == "J1" and c[k] is not None else fmt(c[k])
+                             for k in [f"J{i}" for i in range(1, 10)]) + " |",
+            "", "J1 delay of x_m against x_t; J2/J3 tracking (std-normalised RMS, peak); J4/J5 floor 1, J6/J7 RMS and "
+            "J8/J9 peak of floors 2 and 3, against the whole structure (docs/benchmark.md)."]
 
 
 def scale(d):
@@ -228,8 +252,10 @@ def main():
     for d in excited:
         m = metrics(xm[:, d], xt[:, d], dt)
         lines.append(f"| {DOF[d]} | {m['rms']:.3f} | {m['peak']:.2f} | {m['j1_ms']:.2f} | {m['j2']:.2f} | {m['j3']:.3f} |")
-    lines += ["", "J2 = max|x_meas - x_target| / max|x_target|, J3 = RMS(x_meas - x_target) / RMS(x_target) "
-              "(RTHS benchmark); J1 = lag of the maximum cross-correlation.", "",
+    lines += ["", "J2 = std(x_meas - x_target) / std(x_target), J3 = max|x_meas - x_target| / max|x_target| "
+              "(RTHS benchmark); J1 = lag of the maximum cross-correlation.", ""]
+    lines += benchmark_lines(out)
+    lines += ["",
               "| topic | recorded | published |", "|---|---|---|"]
     rec = counts.get("counts_recorded", sizes)
     pub = counts.get("counts_published", {})

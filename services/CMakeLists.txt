@@ -59,7 +59,7 @@ marths_warnings(marths_design)
 # common/formats (marths_core), not the design. The offline design (marths
 # design) links them too, to check a design.
 add_library(marths_controller_model controller/compensator.cpp controller/feedback.cpp
-  controller/baseline_compensator.cpp controller/controller_loop.cpp)
+  controller/baseline_compensator.cpp controller/controller_loop.cpp controller/benchmark_sample.cpp)
 target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)
@@ -102,9 +102,10 @@ marths_warnings(marths_sysid)
 
 add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/summary.cpp marths/ctl.cpp
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
-  marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp)
+  marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp marths/benchmark_eval.cpp)
+# numsub's model: the RTHS benchmark's reference response, offline (benchmark_eval.hpp).
 target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_plant_config marths_sysid
-  marths_design marths_controller_model)
+  marths_design marths_controller_model marths_numsub_model)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   # `marths report` and `marths sysid` also look beside the binary; these are the source tree's copies.
   MARTHS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py"

@@ -244,3 +244,14 @@ target_link_libraries(test_formats PRIVATE marths_core)
 # marths design --check: its exit code (the command's code, without DDS).
 marths_test(test_design_check unit unit/test_design_check.cpp ${PROJECT_SOURCE_DIR}/services/marths/design_cmd.cpp)
 target_link_libraries(test_design_check PRIVATE marths_design marths_sysid marths_plant_config)
+
+# The RTHS benchmark: its criteria J1-J9 (test_metrics above), its sample
+# controller's discrete filter against scipy's Tustin discretisation.
+add_executable(benchmark_sample_response unit/benchmark_sample_response.cpp)
+target_link_libraries(benchmark_sample_response PRIVATE marths_controller_model)
+marths_warnings(benchmark_sample_response)
+marths_py_test(unit/test_benchmark_sample.py BenchmarkSample.test_matches_scipy_tustin unit 60
+  "MARTHS_SAMPLE_TOOL=$<TARGET_FILE:benchmark_sample_response>")
+# The benchmark's case 1 under El Centro end to end in lockstep with each
+# compensation (domains 180-183), four whole-record runs two at a time.
+marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_elcentro_every_mode dds 1800)

@@ -71,6 +71,7 @@ void write_run_summary(const std::filesystem::path& file, const RunSummary& s) {
   j["services"] = s.services;
   j["recorder"] = s.recorder;
   j["events"] = s.events.is_null() ? Json::array() : s.events;
+  j["benchmark_j"] = s.benchmark_j;
   write_json(file, j);
 }
 
@@ -133,6 +134,7 @@ RunSummary read_run_summary(const std::filesystem::path& file) {
   s.services = member(j, "services");
   s.recorder = member(j, "recorder");
   s.events = member(j, "events");
+  s.benchmark_j = member(j, "benchmark_j");
   return s;
 }
 

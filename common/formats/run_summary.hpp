@@ -44,6 +44,9 @@ struct RunSummary {
   std::array<DofErrors, 6> per_dof;    // x y z rx ry rz
   // As gathered from the services (null where absent).
   Json slow_down, deadline_missed, samples_lost, index_gaps, latency, loops, services, recorder, events;
+  // The RTHS benchmark's J1..J9 (evaluation.benchmark_j), as the run
+  // computed them (services/marths/benchmark_eval.hpp); null when not asked.
+  Json benchmark_j;
 };
 
 // Throws naming the file if it cannot be written.

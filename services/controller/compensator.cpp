@@ -27,7 +27,8 @@ void Compensator::set_lowpass(double lowpass_hz) {
 
 Compensator make_compensator(const std::string& mode, const std::filesystem::path& model, double sim_dt,
                              double lowpass_hz) {
-  if (mode == "none") return Compensator();
+  // benchmark_sample forms the command itself (benchmark_sample.hpp).
+  if (mode == "none" || mode == "benchmark_sample") return Compensator();
   Compensator c;
   if (mode == "feedforward" || mode == "ff+fb") {  // ff+fb: the feedback is services/controller/feedback.hpp
     if (model.empty()) throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model", mode));
@@ -41,7 +42,7 @@ Compensator make_compensator(const std::string& mode, const std::filesystem::pat
     return c;
   }
   throw std::runtime_error(
-      fmt::format("controller.compensation '{}' is not one of none, feedforward, ff+fb, extrapolation", mode));
+      fmt::format("controller.compensation '{}' is not one of none, feedforward, ff+fb, extrapolation, benchmark_sample", mode));
 }
 
 }  // namespace marths::controller

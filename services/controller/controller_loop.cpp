@@ -112,12 +112,13 @@ LoopState::LoopState(const LoopParams& p) : interp(p.ticks_per_step, 1.0 / p.sim
 }
 
 ControllerLoop::ControllerLoop(const LoopParams& p, std::unique_ptr<kinematics::Kinematics> kin,
-                               Compensator comp, Feedback fb)
+                               Compensator comp, Feedback fb, BenchmarkSample sample)
     : p_(checked(p)),
       dt_(1.0 / p.control_rate_hz),
       kin_(std::move(kin)),
       comp_(std::move(comp)),
       fb_(std::move(fb)),
+      sample_(sample),
       s_(p) {
   if (!kin_) throw std::invalid_argument("ControllerLoop: no kinematics");
 }
@@ -253,6 +254,9 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
   s_.interp.command(s_.phase, s_.x_cmd);
   const Vec6 target = s_.x_cmd;
   comp_.apply(s_.interp, s_.phase, s_.x_cmd);  // controller.compensation; none leaves x_cmd
+  // benchmark_sample: x_meas of this tick against the target of this tick,
+  // as the benchmark's model wires its controller.
+  if (sample_.active()) sample_.update(target, s_.x_meas, s_.x_cmd);
   if (fb_.active()) {
     // ff+fb: x_meas answers the previous command, which was for the
     // previous tick's target (the pairing of Eq. 5).

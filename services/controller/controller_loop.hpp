@@ -9,7 +9,8 @@
 //           first tick these measure x_target(k): Restoring(k) is due.
 //   update: x_cmd = interpolated target (predicted while Target(k+1) is
 //           missing) -> compensator (feedforward) -> + feedback(target of the
-//           previous tick - x_meas) -> pose limit -> inverse kinematics ->
+//           previous tick - x_meas) [or, benchmark_sample: PI(G_T target -
+//           x_meas) in place of both] -> pose limit -> inverse kinematics ->
 //           stroke and velocity limits -> the command; then the test's time
 //           advances at the operator's rate (hold, resume) times the
 //           late-Target slow-down's (LateTargetPacer).
@@ -40,6 +41,7 @@
 
 #include "common/config.hpp"
 #include "common/kinematics.hpp"
+#include "services/controller/benchmark_sample.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/controller_model.hpp"
 #include "services/controller/feedback.hpp"
@@ -188,12 +190,15 @@ class ControllerLoop {
  public:
   // Throws std::invalid_argument naming the offending value (rates, limits,
   // ramp bounds), as the pacer's and the feedback's constructors do.
+  // sample: the benchmark's sample controller (controller.compensation
+  // benchmark_sample), which then forms the command in place of comp and fb.
   ControllerLoop(const LoopParams& p, std::unique_ptr<kinematics::Kinematics> kin, Compensator comp,
-                 Feedback fb);
+                 Feedback fb, BenchmarkSample sample = {});
 
   const LoopParams& params() const noexcept { return p_; }
   const LoopState& state() const noexcept { return s_; }
   const Feedback& feedback() const noexcept { return fb_; }
+  const BenchmarkSample& sample() const noexcept { return sample_; }
   const kinematics::Kinematics& kinematics() const noexcept { return *kin_; }
 
   // ---- inputs ----
@@ -258,6 +263,7 @@ class ControllerLoop {
   const std::unique_ptr<kinematics::Kinematics> kin_;
   Compensator comp_;
   Feedback fb_;
+  BenchmarkSample sample_;
   LoopState s_;
 };
 

@@ -72,7 +72,9 @@ ControllerLoop make_loop(const TestDefinition& t, Mode mode) {
   Compensator comp = make_compensator(t.controller.compensation, t.controller.model, 1.0 / t.sim_rate_hz,
                                       t.controller.derivative_lowpass_hz);
   Feedback fb = make_feedback(t.controller.compensation, t.controller.model, 1.0 / t.control_rate_hz);
-  return ControllerLoop(loop_params(t, mode == Mode::lockstep), std::move(kin), std::move(comp), std::move(fb));
+  BenchmarkSample sample = make_benchmark_sample(t.controller.compensation, 1.0 / t.control_rate_hz);
+  return ControllerLoop(loop_params(t, mode == Mode::lockstep), std::move(kin), std::move(comp), std::move(fb),
+                        sample);
 }
 
 Vec6 to_vec(const double (&a)[6]) noexcept {
@@ -145,6 +147,13 @@ class Controller {
     } else {
       node_.log(fmt::format("kinematics: the nominal geometry of {} (no controller.calibration)",
                             t_.plant.lbcb.pins.string()));
+    }
+    if (t_.controller.compensation == "benchmark_sample") {
+      const Section1& l = loop_.sample().lead();
+      const Section1& c = loop_.sample().pi();
+      node_.log(fmt::format("compensation: the RTHS benchmark's sample controller, PI(G_T x_t - x_m), Tustin at {:g} Hz: "
+                            "lead [{:.9g}, {:.9g}] / [1, {:.9g}], PI [{:.9g}, {:.9g}] / [1, {:.9g}]",
+                            t_.control_rate_hz, l.b0, l.b1, l.a1, c.b0, c.b1, c.a1));
     }
     node_.set_status_hook([this] { on_status(); });
     node_.start_status();

@@ -151,6 +151,19 @@ Summary summarize(const Record& rec, const SummaryInput& in) {
     s.peak_error_pct[d] = metrics::peak_error_pct(meas, target);
     s.delay_ms[d] = metrics::delay_s(meas, target, dt) * 1e3;
   }
+  if (in.test->evaluation.benchmark_j) {
+    std::vector<std::array<double, 6>> xt(n), xm(n), rm(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      xt[k] = rows[k].x_target;
+      xm[k] = rows[k].x_meas;
+      rm[k] = rows[k].r_meas;
+    }
+    try {
+      s.benchmark = evaluate_benchmark(*in.test, xt, xm, rm);
+    } catch (const std::exception& e) {
+      s.benchmark_error = e.what();
+    }
+  }
   return s;
 }
 
@@ -268,6 +281,23 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
   for (const marths_Event& e : in.events)
     r.events.push_back({{"source", std::string(e.source)}, {"severity", sev[e.severity]},
                         {"code", std::string(e.code)}, {"step", e.step}, {"message", std::string(e.message)}});
+  if (s.benchmark) {
+    const BenchmarkEvaluation& b = *s.benchmark;
+    Json j = Json::object();
+    for (int i = 0; i < 9; ++i) {
+      const double v = b.j[static_cast<std::size_t>(i)];
+      j[fmt::format("J{}", i + 1)] = std::isfinite(v) ? Json(v) : Json(nullptr);
+    }
+    r.benchmark_j = {{"criteria", j},
+                     {"steps", b.steps},
+                     {"complete", b.steps == s.steps_planned},
+                     {"reconstruction_error", b.reconstruction_error},
+                     {"reference_peak_m", b.reference_peak_m},
+                     {"reference", b.reference},
+                     {"units", "J1 ms; J2-J9 %"}};
+  } else if (!s.benchmark_error.empty()) {
+    r.benchmark_j = {{"error", s.benchmark_error}};
+  }
   formats::write_run_summary(file, r);
 }
 
@@ -283,6 +313,14 @@ void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) 
   out << fmt::format("  tracking of {}: RMS error {} % (Eq. 5), peak error {} %, delay J1 {} ms\n", kDof[d],
                      num(s.rms_error_pct[d], "{:.3f}"), num(s.peak_error_pct[d], "{:.2f}"),
                      num(s.delay_ms[d], "{:.2f}"));
+  if (s.benchmark) {
+    const auto& j = s.benchmark->j;
+    out << fmt::format("  RTHS benchmark over {} steps: J1 {:.1f} ms, J2 {:.3f} %, J3 {:.3f} %, J4 {:.3f} %, J5 {:.3f} %, "
+                       "J6 {:.3f} %, J7 {:.3f} %, J8 {:.3f} %, J9 {:.3f} %\n",
+                       s.benchmark->steps, j[0], j[1], j[2], j[3], j[4], j[5], j[6], j[7], j[8]);
+  } else if (!s.benchmark_error.empty()) {
+    out << fmt::format("  RTHS benchmark criteria not computed: {}\n", s.benchmark_error);
+  }
   if (const auto sd = slow_down_of(in)) {
     out << fmt::format("  late Targets: {} slow-downs stretched the test by {:.3f} s ({:.3f} s at rest), lowest rate {:.3f}\n",
                        sd->events, sd->stretch_s, sd->stopped_s, sd->min_rate);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/config.hpp"
+#include "services/marths/benchmark_eval.hpp"
 #include "common/dds/node.hpp"
 #include "marths.h"
 
@@ -64,6 +65,9 @@ struct Summary {
   int excited_dof = 0;
   // Per DOF; empty where the target is identically zero (no reference).
   std::array<std::optional<double>, 6> rms_error_pct, peak_error_pct, delay_ms;
+  // evaluation.benchmark_j: J1..J9 (or why they could not be computed).
+  std::optional<BenchmarkEvaluation> benchmark;
+  std::string benchmark_error;
 };
 
 Summary summarize(const Record& rec, const SummaryInput& in);

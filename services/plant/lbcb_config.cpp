@@ -15,7 +15,7 @@ LbcbPlantParams lbcb_params_from(const TestDefinition& t) {
   p.string_pots = lbcb::string_pots_along_axes(nominal, l.string_pot_offset).with_pin_errors(l.pin_error, l.pin_seed + 1);
   for (int i = 0; i < 6; ++i) {
     const ActuatorConfig& a = t.plant.actuator[i];
-    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
+    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp, a.gain};
     p.frame_stiffness[i] = l.frame_stiffness[i];
     p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
     p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
@@ -31,7 +31,10 @@ LbcbPlantParams lbcb_params_from(const TestDefinition& t) {
   p.column.beta = c.lateral_damping / c.lateral_stiffness;
   p.seed = t.plant.seed;
   if (t.plant.uncertainty) {
-    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
+    UncertaintySigma sigma;
+    sigma.stiffness_abs = t.plant.uncertainty_stiffness_std;
+    sigma.stiffness_nominal = t.plant.column.lateral_stiffness;
+    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator, sigma);
     apply_uncertainty(d, p.actuator);
     p.column.lateral_stiffness *= d.stiffness_factor;
   }

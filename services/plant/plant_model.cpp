@@ -54,7 +54,7 @@ Continuous continuous_model(const ActuatorParams& act, const SpecimenParams& spe
   m.a(kXd, kF) = 1.0 / spec.mass;
   m.a(kXd, kX) = -spec.stiffness / spec.mass;
   m.a(kXd, kXd) = -spec.damping / spec.mass;
-  m.b(kQd) = gain;
+  m.b(kQd) = gain * act.gain;
   return m;
 }
 
@@ -169,6 +169,7 @@ void PlantParams::validate() const {
     // all, even though such a plant can be (trivially) stable.
     require_positive(field("actuator", i, "a1b0"), a.a1b0);
     require_positive(field("actuator", i, "kp"), a.kp);
+    require_positive(field("actuator", i, "gain"), a.gain);
     require_finite(field("actuator", i, "a2"), a.a2);
     require_finite(field("actuator", i, "a3"), a.a3);
     require_finite(field("actuator", i, "beta1"), a.beta1);

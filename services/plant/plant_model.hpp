@@ -3,7 +3,7 @@
 // each moving its share of the specimen. No DDS inside.
 //
 // Each actuator follows the published RTHS benchmark model (SI):
-//   servo-valve    q'' + beta1 q' + beta2 q = a1b0 * kp * (stroke_cmd - stroke)
+//   servo-valve    q'' + beta1 q' + beta2 q = a1b0 * kp * (gain * stroke_cmd - stroke)
 //   actuator       f' = q - a3 f - a2 x'        (a2 x': control-structure interaction)
 //   specimen       m x'' + c x' + k x = f
 // with unity displacement feedback on the actuator's LVDT (stroke = x) through
@@ -29,6 +29,9 @@ struct ActuatorParams {
   double beta1 = 425.0;
   double beta2 = 9.9976e4;
   double kp = 1.4;          // inner-loop proportional gain (see README: tuned)
+  // The command's gain into the loop, so that x = gain T(s) x_cmd: the RTHS
+  // benchmark's transfer-system gain (1.0261) with kp 1 and unit feedback.
+  double gain = 1.0;
 };
 
 struct SpecimenParams {     // per DOF, at the actuator

@@ -33,16 +33,25 @@ std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
   std::array<ActuatorParams, 6> a{};
   for (int i = 0; i < 6; ++i) {
     const ActuatorConfig& c = t.plant.actuator[i];
-    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp};
+    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp, c.gain};
   }
   return a;
+}
+
+// The benchmark's sigmas; plant.uncertainty.stiffness_std in N/m on the x
+// DOF's specimen (the axis model's interface, as in the benchmark's cases).
+UncertaintySigma sigma_of(const TestDefinition& t) {
+  UncertaintySigma s;
+  s.stiffness_abs = t.plant.uncertainty_stiffness_std;
+  s.stiffness_nominal = t.plant.model == "axis" ? t.plant.stiffness[0] : t.plant.column.lateral_stiffness;
+  return s;
 }
 
 PlantParams params_from(const TestDefinition& t) {
   PlantParams p;
   for (int i = 0; i < 6; ++i) {
     const ActuatorConfig& a = t.plant.actuator[i];
-    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
+    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp, a.gain};
     p.specimen[i] = {t.plant.mass[i], t.plant.damping[i], t.plant.stiffness[i]};
     p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
     p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
@@ -50,7 +59,7 @@ PlantParams params_from(const TestDefinition& t) {
   }
   p.seed = t.plant.seed;
   if (t.plant.uncertainty) {  // as lbcb_params_from does for the box
-    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
+    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator, sigma_of(t));
     apply_uncertainty(d, p.actuator);
     for (SpecimenParams& s : p.specimen) s.stiffness *= d.stiffness_factor;
   }
@@ -99,7 +108,7 @@ class PlantNode {
     }
     if (t_.plant.uncertainty) {
       // What this plant drew: an Event (recorded, and logged).
-      const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_)));
+      const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_), sigma_of(t_)));
       node_.event(marths_SEVERITY_INFO, "plant_uncertainty", drew);
     }
     publish_scan();  // the rest state, before any command (command_tick 0)

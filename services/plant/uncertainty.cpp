@@ -61,7 +61,10 @@ UncertaintyDraw draw_uncertainty(std::uint64_t seed, const std::array<ActuatorPa
     d.beta2[i] = nominal[i].beta2 + sigma.beta2 * n.next(sigma.truncate);
     d.a3[i] = std::max(sigma.a3_min, nominal[i].a3 + sigma.a3 * n.next(sigma.truncate));
   }
-  d.stiffness_factor = 1.0 + sigma.stiffness * n.next(sigma.truncate);
+  const double rel = sigma.stiffness_abs > 0.0 && sigma.stiffness_nominal > 0.0
+                         ? sigma.stiffness_abs / sigma.stiffness_nominal
+                         : sigma.stiffness;
+  d.stiffness_factor = 1.0 + rel * n.next(sigma.truncate);
   return d;
 }
 

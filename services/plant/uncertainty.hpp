@@ -2,7 +2,9 @@
 // benchmark's parametric uncertainty, per seed. One sigma, per actuator:
 // beta1 +-3.3, beta2 +-3.3e3, a3 +-1.3 (the benchmark's servo-valve and
 // actuator parameters, around the test definition's nominal values); the
-// specimen's stiffness +-20 % (one factor, one specimen).
+// specimen's stiffness +-20 % (one factor, one specimen), or an absolute
+// std (plant.uncertainty.stiffness_std: the benchmark's k_e + 50e3 N(0,1)
+// N/m, data/rths_benchmark/README.distributed.md), as the same factor.
 //
 // Each standard normal is truncated at 3 sigma (drawn again beyond it), and
 // a3 is kept at 0.1 or above (3.3 - 3 x 1.3 < 0 would be an actuator that
@@ -23,6 +25,9 @@ namespace marths::plant {
 struct UncertaintySigma {
   double beta1 = 3.3, beta2 = 3.3e3, a3 = 1.3;
   double stiffness = 0.2;  // relative
+  // When > 0: the std in N/m of the specimen stiffness whose nominal is
+  // stiffness_nominal (N/m), in place of the relative one.
+  double stiffness_abs = 0.0, stiffness_nominal = 0.0;
   double truncate = 3.0;   // in sigmas
   double a3_min = 0.1;
 };

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <span>
+#include <stdexcept>
 #include <vector>
 
 namespace marths::metrics {
@@ -35,6 +37,54 @@ TEST(Metrics, DelayOfAShiftedSignalBetweenSamples) {
   // 2 A sin(w tau / 2), so Eq. 5 is known in closed form.
   const double e1 = 2 * std::sin(M_PI * 1.0 * tau), e2 = 2 * 0.3 * std::sin(M_PI * 2.7 * tau);
   EXPECT_NEAR(rms_error_pct(meas, target), std::sqrt((e1 * e1 + e2 * e2) / (1 + 0.09)) * 100, 0.01);
+}
+
+// The RTHS benchmark's criteria on a hand-computed case: a 1 Hz sine over
+// whole periods at 4096 Hz, measured with gain g and a delay of d samples.
+// Over whole periods the sampled sines are orthogonal, so the error
+// g sin(w t - phi) - sin(w t) has std |g e^{-j phi} - 1| / sqrt 2 against the
+// target's 1 / sqrt 2: J2 = |g e^{-j phi} - 1| exactly, and J3 is its peak,
+// the same to the sampling of the peak (1 - cos(pi / 4096) < 3e-7).
+TEST(Metrics, BenchmarkCriteriaOfADelayedScaledSine) {
+  const double fs = 4096.0, dt = 1.0 / fs, w = 2 * M_PI * 1.0, g = 1.05;
+  const int d = 10, n = 10 * 4096;  // 10 samples: 2.441 ms, J1 rounds it to 2.4 ms
+  const double phi = w * d * dt;
+  std::vector<double> xt(n), xm(n), r2(n), r3(n), h1(n), h2(n), h3(n);
+  for (int k = 0; k < n; ++k) {
+    const double t = k * dt;
+    xt[k] = 2e-3 * std::sin(w * t);
+    xm[k] = g * 2e-3 * std::sin(w * t - phi);
+    r2[k] = 3e-3 * std::sin(w * t + 0.3);
+    r3[k] = 4e-3 * std::sin(w * t + 0.5);
+    h1[k] = 0.98 * xt[k];               // hybrid floor 1: 2 % low
+    h2[k] = 1.01 * r2[k];               // floor 2: 1 % high
+    h3[k] = 4e-3 * std::sin(w * (t - 5 * dt) + 0.5);  // floor 3: 5 samples late
+  }
+  const std::array<std::span<const double>, 3> hybrid{h1, h2, h3}, reference{xt, r2, r3};
+  const BenchmarkJ j = benchmark_j(xm, xt, hybrid, reference, dt);
+  const double j2 = std::hypot(g * std::cos(phi) - 1.0, g * std::sin(phi)) * 100.0;
+  EXPECT_DOUBLE_EQ(j[0], 2.4);
+  EXPECT_NEAR(j[1], j2, 1e-9);
+  EXPECT_NEAR(j[2], j2, j2 * 1e-6);
+  EXPECT_NEAR(j[3], 2.0, 1e-9);  // J4, J5: the 2 % gain error of floor 1
+  EXPECT_NEAR(j[4], 2.0, 1e-9);
+  EXPECT_NEAR(j[5], 1.0, 1e-9);  // J6, J8: floor 2
+  EXPECT_NEAR(j[7], 1.0, 1e-9);
+  const double e3 = 2 * std::sin(w * 5 * dt / 2) * 100.0;  // |e^{-j w 5 dt} - 1|
+  EXPECT_NEAR(j[6], e3, 1e-9);   // J7, J9: floor 3's delay
+  EXPECT_NEAR(j[8], e3, e3 * 1e-6);
+  // A delay past the window (0..49 samples) is reported at its edge,
+  // 49 / 4096 s = 11.96 ms -> 12.0 ms; none is 0.
+  std::vector<double> late(n);
+  for (int k = 0; k < n; ++k) late[k] = std::sin(w * (k - 60) * dt);
+  EXPECT_DOUBLE_EQ(benchmark_j1_ms(late, xt, dt), 12.0);
+  EXPECT_DOUBLE_EQ(benchmark_j1_ms(xt, xt, dt), 0.0);
+  // A constant offset does not enter the std-normalised criteria.
+  std::vector<double> off(xm);
+  for (double& v : off) v += 1e-3;
+  EXPECT_NEAR(normalised_rms_pct(off, xt), j2, 1e-9);
+  EXPECT_THROW(benchmark_j1_ms(xm, xt, 0.0), std::invalid_argument);
+  EXPECT_THROW(normalised_rms_pct(std::vector<double>(3), std::vector<double>(4)), std::invalid_argument);
 }
 
 }  // namespace

@@ -27,6 +27,29 @@ TEST(PlantUncertainty, SameSeedSameDraw) {
   EXPECT_EQ(describe(a), describe(b));
 }
 
+// The benchmark's k_e + 50e3 N(0,1) N/m (plant.uncertainty.stiffness_std):
+// the same standard normal as the relative 20 %, scaled to 50e3 / k_e; over
+// 4000 seeds its std is the benchmark's within sampling (the 3-sigma
+// truncation takes 1.4 % off).
+TEST(PlantUncertainty, AbsoluteStiffnessStdOfTheBenchmark) {
+  UncertaintySigma abs;
+  abs.stiffness_abs = 50e3;
+  abs.stiffness_nominal = 1190e3;
+  double sum = 0.0, sum2 = 0.0;
+  const int n = 4000;
+  for (std::uint64_t seed = 1; seed <= n; ++seed) {
+    const UncertaintyDraw r = draw_uncertainty(seed, nominal()), a = draw_uncertainty(seed, nominal(), abs);
+    EXPECT_NEAR((a.stiffness_factor - 1.0) * 1190e3, (r.stiffness_factor - 1.0) / 0.2 * 50e3, 1e-6);
+    EXPECT_EQ(a.beta1, r.beta1);  // the actuators' draws are unchanged
+    const double dk = (a.stiffness_factor - 1.0) * 1190e3;
+    sum += dk;
+    sum2 += dk * dk;
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_NEAR(sd, 50e3 * 0.9865, 50e3 * 0.04);
+  EXPECT_LT(std::abs(mean), 50e3 * 0.05);
+}
+
 TEST(PlantUncertainty, DifferentSeedsDiffer) {
   const UncertaintyDraw a = draw_uncertainty(1, nominal());
   for (std::uint64_t s = 2; s < 20; ++s) {

@@ -1,0 +1,197 @@
+#!/usr/bin/python3
+"""The RTHS benchmark study: every compensation over the benchmark's cases,
+records and plants, in lockstep, and its table and box plots.
+
+For each case (deploy/examples/rths-benchmark-caseN.yaml), record (El Centro,
+Kobe, Morgan Hill, each at the example's 40 %), plant (the nominal one and
+--perturbed N drawn by plant.uncertainty.seed 1..N, the benchmark's sigmas)
+and mode (none, benchmark_sample, feedforward, ff+fb), one `marths run
+--mode lockstep`; its summary.json's benchmark_j (J1-J9 against the whole
+structure) goes into OUT/results.json. Then:
+
+  DOCS/table.md          J1-J9 per case, record and mode: nominal; median and
+                         worst over the perturbed plants; runs an interlock
+                         stopped are marked, with when
+  DOCS/box_J2_caseN.png  J2 and J4 over the perturbed plants, per record and
+  DOCS/box_J4_caseN.png  mode (the nominal plant as a marker)
+
+feedforward and ff+fb use --controller (default the checked-in design of the
+benchmark plant, data/rths_benchmark/controller.json; the plant is the same
+in every case, so one design serves all four). Runs already in OUT (a
+summary.json there) are not run again: a study can be resumed.
+
+  scripts/benchmark_study.py --out runs/benchmark [--cases 1 2 3 4]
+      [--records elcentro kobe morgan_hill] [--perturbed 20]
+      [--modes none benchmark_sample feedforward ff+fb] [--parallel 2]
+      [--domain 190] [--docs docs/benchmark] [--bin build/bin]
+"""
+import argparse
+import json
+import os
+import queue
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RECORDS = {"elcentro": "elcentro_unscaled.csv", "kobe": "kobe_unscaled.csv", "morgan_hill": "morgan_hill_unscaled.csv"}
+MODES = ["none", "benchmark_sample", "feedforward", "ff+fb"]
+J = [f"J{i}" for i in range(1, 10)]
+
+
+def one_run(a, case, record, seed, mode, domains):
+    domain = domains.get()  # one domain per run in flight
+    try:
+        return run_in(a, case, record, seed, mode, domain)
+    finally:
+        domains.put(domain)
+
+
+def run_in(a, case, record, seed, mode, domain):
+    name = f"case{case}_{record}_{'nominal' if seed == 0 else f'seed{seed}'}_{mode.replace('+', '')}"
+    out = os.path.join(a.out, name)
+    summary = os.path.join(out, "summary.json")
+    if not os.path.exists(summary):
+        sets = ["qos.lease=5s", f"controller.compensation={mode}",
+                f"ground_motion.file={os.path.join(SRC, 'data/rths_benchmark', RECORDS[record])}"]
+        if seed:
+            sets.append(f"plant.uncertainty.seed={seed}")
+        if mode in ("feedforward", "ff+fb"):
+            sets.append(f"controller.model={a.controller}")
+        cmd = [os.path.join(a.bin, "marths"), "run", os.path.join(SRC, f"deploy/examples/rths-benchmark-case{case}.yaml"),
+               "--out", out, "--mode", "lockstep", "--no-progress", "--no-recorder",
+               "--set", f"test.domain_id={domain}"] + [x for s in sets for x in ("--set", s)]
+        subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+    if not os.path.exists(summary):
+        return name, {"case": case, "record": record, "seed": seed, "mode": mode, "error": "no summary.json"}
+    with open(summary) as f:
+        s = json.load(f)
+    b = s.get("benchmark_j") or {}
+    row = {"case": case, "record": record, "seed": seed, "mode": mode, "completed": s["completed"],
+           "stopped_at_s": None if s["completed"] else s["steps_completed"] / s["sim_rate_hz"],
+           "wall_s": s["wall_time_s"], "criteria": b.get("criteria"), "error": b.get("error")}
+    if not s["completed"]:
+        why = [e["message"] for e in s["events"] if e["code"] == "interlock"]
+        row["stop"] = why[0] if why else (s.get("failure") or "stopped early")
+    return name, row
+
+
+def fmt(v, k):
+    if v is None or not np.isfinite(v):
+        return "n/a"
+    return f"{v:.1f}" if k == "J1" else f"{v:.2f}"
+
+
+def table(rows, a):
+    lines = ["# RTHS benchmark: J1-J9 per case, record and compensation", "",
+             "Lockstep runs of `scripts/benchmark_study.py` (J1 ms, J2-J9 %; nominal plant, then median and worst "
+             f"over {a.perturbed} perturbed plants, `plant.uncertainty.seed` 1..{a.perturbed}). A run an interlock "
+             "stopped is marked *stopped at T s*: its criteria cover the part before the stop.", ""]
+    for case in a.cases:
+        lines += [f"## Case {case}", "", "| record | mode | plant | " + " | ".join(J) + " |",
+                  "|---|---|---|" + "---|" * len(J)]
+        for record in a.records:
+            for mode in a.modes:
+                sel = [r for r in rows if r["case"] == case and r["record"] == record and r["mode"] == mode]
+                nom = [r for r in sel if r["seed"] == 0]
+                per = [r for r in sel if r["seed"] != 0 and r.get("criteria")]
+                if nom:
+                    r = nom[0]
+                    c = r.get("criteria") or {}
+                    mark = "" if r.get("completed") else f" *stopped at {r['stopped_at_s']:.2f} s*"
+                    lines.append(f"| {record} | {mode} | nominal{mark} | " +
+                                 " | ".join(fmt(c.get(k), k) for k in J) + " |")
+                if per:
+                    stopped = sum(1 for r in per if not r["completed"])
+                    note = f" ({stopped} of {len(per)} stopped)" if stopped else ""
+                    for label, f in (("median", np.median), ("worst", np.max)):
+                        vals = [f([r["criteria"][k] for r in per if r["criteria"][k] is not None] or [np.nan])
+                                for k in J]
+                        lines.append(f"| {record} | {mode} | {label}{note} | " +
+                                     " | ".join(fmt(v, k) for v, k in zip(vals, J)) + " |")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def box_plots(rows, a):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    written = []
+    for case in a.cases:
+        for k in ("J2", "J4"):
+            fig, ax = plt.subplots(figsize=(10, 4.5))
+            pos, labels, data, nominal = [], [], [], []
+            x = 0
+            for record in a.records:
+                for mode in a.modes:
+                    sel = [r for r in rows if r["case"] == case and r["record"] == record and r["mode"] == mode]
+                    per = [r["criteria"][k] for r in sel if r["seed"] and r.get("criteria") and r["criteria"][k] is not None]
+                    nom = [r["criteria"][k] for r in sel if not r["seed"] and r.get("criteria")
+                           and r["criteria"][k] is not None]
+                    x += 1
+                    pos.append(x)
+                    labels.append(f"{record}\n{mode}")
+                    data.append(per if per else [np.nan])
+                    nominal.append(nom[0] if nom else np.nan)
+                x += 0.5
+            ax.boxplot(data, positions=pos, widths=0.6)
+            ax.plot(pos, nominal, "rx", label="nominal plant")
+            ax.set_xticks(pos)
+            ax.set_xticklabels(labels, fontsize=7, rotation=90)
+            ax.set_yscale("log")
+            ax.set_ylabel(f"{k} (%)")
+            ax.set_title(f"Case {case}: {k} over {a.perturbed} perturbed plants")
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            path = os.path.join(a.docs, f"box_{k}_case{case}.png")
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            written.append(path)
+    return written
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True)
+    p.add_argument("--cases", type=int, nargs="+", default=[1, 2, 3, 4], choices=[1, 2, 3, 4])
+    p.add_argument("--records", nargs="+", default=list(RECORDS), choices=list(RECORDS))
+    p.add_argument("--perturbed", type=int, default=20)
+    p.add_argument("--modes", nargs="+", default=MODES, choices=MODES)
+    p.add_argument("--controller", default=os.path.join(SRC, "data/rths_benchmark/controller.json"))
+    p.add_argument("--parallel", type=int, default=2)
+    p.add_argument("--domain", type=int, default=190)
+    p.add_argument("--docs", default=os.path.join(SRC, "docs/benchmark"))
+    p.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
+    a = p.parse_args()
+    os.makedirs(a.out, exist_ok=True)
+    os.makedirs(a.docs, exist_ok=True)
+    jobs = [(c, r, s, m) for c in a.cases for r in a.records for s in range(a.perturbed + 1) for m in a.modes]
+    t0 = time.monotonic()
+    rows = []
+    domains = queue.Queue()
+    for d in range(a.parallel):
+        domains.put(a.domain + d)
+    with ThreadPoolExecutor(a.parallel) as pool:
+        futures = [pool.submit(one_run, a, c, r, s, m, domains) for (c, r, s, m) in jobs]
+        for f in futures:
+            name, row = f.result()
+            rows.append(row)
+            c = row.get("criteria") or {}
+            print(f"{name}: " + (", ".join(f"{k} {fmt(c.get(k), k)}" for k in J) if c else row.get("error", "")),
+                  flush=True)
+    wall = time.monotonic() - t0
+    with open(os.path.join(a.out, "results.json"), "w") as f:
+        json.dump({"rows": rows, "wall_s": wall, "args": vars(a)}, f, indent=1)
+    with open(os.path.join(a.docs, "table.md"), "w") as f:
+        f.write(table(rows, a))
+    written = box_plots(rows, a)
+    print(f"benchmark_study: {len(jobs)} runs in {wall:.0f} s; wrote {os.path.join(a.docs, 'table.md')}, "
+          + ", ".join(written))
+
+
+if __name__ == "__main__":
+    main()
