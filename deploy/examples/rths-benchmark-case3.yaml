@@ -56,6 +56,12 @@ controller:
   compensation: none
   target_late_hold: 100 ms
   pose_limit: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
+  # The sample controller passes the displacement sensor's noise (0.016 mm)
+  # to the command through Kp 2: 0.19 m/s std as a command rate, which the
+  # default 0.5 m/s would trip on; the benchmark has no such limit. 2 m/s
+  # is past 10 sigma of it, and still far below what a run stopped by the
+  # pose limit reaches.
+  velocity_limit: 2 m/s
 
 plant:
   model: axis

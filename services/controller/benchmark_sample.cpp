@@ -19,7 +19,8 @@ Section1 tustin(double n1, double n0, double d1, double d0, double dt) {
   return Section1{(n1 * c + n0) / den0, (n0 - n1 * c) / den0, den1 / den0};
 }
 
-BenchmarkSample::BenchmarkSample(const BenchmarkSampleParams& p, double control_dt) : active_(true) {
+BenchmarkSample::BenchmarkSample(const BenchmarkSampleParams& p, double control_dt, const std::array<bool, 6>& driven)
+    : active_(true), driven_(driven) {
   for (const auto& [name, v] : {std::pair{"lead_b1", p.lead_b1}, std::pair{"lead_b0", p.lead_b0},
                                 std::pair{"lead_a0", p.lead_a0}, std::pair{"kp", p.kp}, std::pair{"ki", p.ki}}) {
     if (!std::isfinite(v) || v < 0.0)
@@ -30,9 +31,9 @@ BenchmarkSample::BenchmarkSample(const BenchmarkSampleParams& p, double control_
   pi_ = tustin(p.kp, p.ki, 1.0, 0.0, control_dt);
 }
 
-BenchmarkSample make_benchmark_sample(const std::string& mode, double control_dt) {
+BenchmarkSample make_benchmark_sample(const std::string& mode, double control_dt, const std::array<bool, 6>& driven) {
   if (mode != "benchmark_sample") return BenchmarkSample();
-  return BenchmarkSample(BenchmarkSampleParams{}, control_dt);
+  return BenchmarkSample(BenchmarkSampleParams{}, control_dt, driven);
 }
 
 }  // namespace marths::controller

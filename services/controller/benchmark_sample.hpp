@@ -9,7 +9,9 @@
 //   PI(s)  = Kp + Ki / s,  Kp 2, Ki 95                  on the difference
 //
 // both discretised by Tustin (s = 2/T (z - 1)/(z + 1)) at the control rate,
-// per Cartesian DOF (diagonal: the benchmark's is one axis), with x_t the
+// per Cartesian DOF the test drives (the benchmark's is one axis; a DOF not
+// driven keeps x_cmd = x_t: a PI there would only integrate and amplify its
+// sensor's noise), with x_t the
 // target of this tick (interpolated) and x_m the scan of this tick, as the
 // distributed model wires them. It replaces the command: no feedforward
 // besides it, no design, no model.
@@ -20,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 
 #include "services/controller/controller_model.hpp"
 
@@ -44,14 +47,20 @@ class BenchmarkSample {
  public:
   BenchmarkSample() = default;  // inactive
   // Throws std::invalid_argument naming the offending value.
-  BenchmarkSample(const BenchmarkSampleParams& p, double control_dt);
+  // driven: the Cartesian DOFs it acts on (the others pass x_t through).
+  BenchmarkSample(const BenchmarkSampleParams& p, double control_dt, const std::array<bool, 6>& driven);
 
   bool active() const noexcept { return active_; }
+  const std::array<bool, 6>& driven() const noexcept { return driven_; }
   const Section1& lead() const noexcept { return lead_; }
   const Section1& pi() const noexcept { return pi_; }
 
   void update(const Vec6& x_t, const Vec6& x_m, Vec6& x_cmd) noexcept {
     for (std::size_t i = 0; i < 6; ++i) {
+      if (!driven_[i]) {
+        x_cmd[i] = x_t[i];
+        continue;
+      }
       const double r = lead_.b0 * x_t[i] + lead_.b1 * u_[i] - lead_.a1 * r_[i];
       u_[i] = x_t[i];
       r_[i] = r;
@@ -67,11 +76,13 @@ class BenchmarkSample {
 
  private:
   bool active_ = false;
+  std::array<bool, 6> driven_{};
   Section1 lead_, pi_;
   Vec6 u_{}, r_{}, e_{}, c_{};  // previous lead input and output, PI input and output
 };
 
-// From controller.compensation: active for benchmark_sample.
-BenchmarkSample make_benchmark_sample(const std::string& mode, double control_dt);
+// From controller.compensation: active for benchmark_sample, on `driven`.
+BenchmarkSample make_benchmark_sample(const std::string& mode, double control_dt,
+                                      const std::array<bool, 6>& driven = {true, true, true, true, true, true});
 
 }  // namespace marths::controller

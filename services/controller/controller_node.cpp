@@ -72,7 +72,17 @@ ControllerLoop make_loop(const TestDefinition& t, Mode mode) {
   Compensator comp = make_compensator(t.controller.compensation, t.controller.model, 1.0 / t.sim_rate_hz,
                                       t.controller.derivative_lowpass_hz);
   Feedback fb = make_feedback(t.controller.compensation, t.controller.model, 1.0 / t.control_rate_hz);
-  BenchmarkSample sample = make_benchmark_sample(t.controller.compensation, 1.0 / t.control_rate_hz);
+  // The DOFs the test drives at this site: the interface's (a non-zero row
+  // of its T); the sdof example: the ground motion's direction.
+  std::array<bool, 6> driven{};
+  if (const auto* itf = t.structure.interface_of_site(t.site); itf && t.structure.type != "sdof") {
+    const std::size_t nb = itf->dofs.size();
+    for (std::size_t d = 0; d < 6; ++d)
+      for (std::size_t b = 0; b < nb; ++b) driven[d] = driven[d] || itf->T[d * nb + b] != 0.0;
+  } else {
+    driven[static_cast<std::size_t>(t.ground_motion.direction)] = true;
+  }
+  BenchmarkSample sample = make_benchmark_sample(t.controller.compensation, 1.0 / t.control_rate_hz, driven);
   return ControllerLoop(loop_params(t, mode == Mode::lockstep), std::move(kin), std::move(comp), std::move(fb),
                         sample);
 }
@@ -151,9 +161,13 @@ class Controller {
     if (t_.controller.compensation == "benchmark_sample") {
       const Section1& l = loop_.sample().lead();
       const Section1& c = loop_.sample().pi();
+      static const char* const names[6] = {"x", "y", "z", "rx", "ry", "rz"};
+      std::string dofs;
+      for (std::size_t d = 0; d < 6; ++d)
+        if (loop_.sample().driven()[d]) dofs += std::string(dofs.empty() ? "" : " ") + names[d];
       node_.log(fmt::format("compensation: the RTHS benchmark's sample controller, PI(G_T x_t - x_m), Tustin at {:g} Hz: "
-                            "lead [{:.9g}, {:.9g}] / [1, {:.9g}], PI [{:.9g}, {:.9g}] / [1, {:.9g}]",
-                            t_.control_rate_hz, l.b0, l.b1, l.a1, c.b0, c.b1, c.a1));
+                            "lead [{:.9g}, {:.9g}] / [1, {:.9g}], PI [{:.9g}, {:.9g}] / [1, {:.9g}]; on {}",
+                            t_.control_rate_hz, l.b0, l.b1, l.a1, c.b0, c.b1, c.a1, dofs));
     }
     node_.set_status_hook([this] { on_status(); });
     node_.start_status();

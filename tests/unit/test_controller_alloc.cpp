@@ -107,6 +107,28 @@ TEST(ControllerAlloc, TheCountSeesAnAllocation) {
   EXPECT_GE(t_allocations, 1);
 }
 
+// The benchmark's sample controller (controller.compensation
+// benchmark_sample): its per-tick update allocates nothing.
+TEST(ControllerAlloc, BenchmarkSampleAllocatesNothing) {
+  BenchmarkSample sample = make_benchmark_sample("benchmark_sample", 1.0 / 4096.0);
+  ASSERT_TRUE(sample.active());
+  Vec6 xt{}, xm{}, u{};
+  double acc = 0.0;
+  t_allocations = 0;
+  t_counting = true;
+  for (int k = 0; k < 4096; ++k) {
+    for (int i = 0; i < 6; ++i) {
+      xt[i] = 1e-3 * std::sin(0.01 * k + i);
+      xm[i] = 0.9 * xt[i];
+    }
+    sample.update(xt, xm, u);
+    acc += u[0];
+  }
+  t_counting = false;
+  EXPECT_EQ(t_allocations, 0);
+  EXPECT_TRUE(std::isfinite(acc));
+}
+
 TEST(ControllerAlloc, TickAllocatesNothing) {
   const lbcb::Geometry g = lbcb::load_pin_file(std::string(MARTHS_DATA_DIR) + "/lbcb/small_lbcb_pin_positions_in.txt");
   auto owned = std::make_unique<lbcb::LbcbKinematics>(g, lbcb::string_pots_along_axes(g, 0.5));
