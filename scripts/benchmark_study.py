@@ -15,9 +15,10 @@ structure) goes into OUT/results.json. Then:
   DOCS/box_J2_caseN.png  J2 and J4 over the perturbed plants, per record and
   DOCS/box_J4_caseN.png  mode (the nominal plant as a marker)
 
-feedforward and ff+fb use --controller (default the checked-in design of the
-benchmark plant, data/rths_benchmark/controller.json; the plant is the same
-in every case, so one design serves all four). Runs already in OUT (a
+feedforward and ff+fb use --controller, by default designed into OUT by
+`marths design data/rths_benchmark/plant-model.json --weights
+data/models/paper-sdof-lqg.yaml` (the checked-in model of the benchmark
+plant; the plant is the same in every case, so one design serves all four). Runs already in OUT (a
 summary.json there) are not run again: a study can be resumed.
 
   scripts/benchmark_study.py --out runs/benchmark [--cases 1 2 3 4]
@@ -161,7 +162,7 @@ def main():
     p.add_argument("--records", nargs="+", default=list(RECORDS), choices=list(RECORDS))
     p.add_argument("--perturbed", type=int, default=20)
     p.add_argument("--modes", nargs="+", default=MODES, choices=MODES)
-    p.add_argument("--controller", default=os.path.join(SRC, "data/rths_benchmark/controller.json"))
+    p.add_argument("--controller", default=None)
     p.add_argument("--parallel", type=int, default=2)
     p.add_argument("--domain", type=int, default=190)
     p.add_argument("--docs", default=os.path.join(SRC, "docs/benchmark"))
@@ -169,6 +170,11 @@ def main():
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     os.makedirs(a.docs, exist_ok=True)
+    if a.controller is None and set(a.modes) & {"feedforward", "ff+fb"}:
+        a.controller = os.path.join(a.out, "controller.json")
+        subprocess.run([os.path.join(a.bin, "marths"), "design", os.path.join(SRC, "data/rths_benchmark/plant-model.json"),
+                        "--weights", os.path.join(SRC, "data/models/paper-sdof-lqg.yaml"), "--out", a.controller],
+                       check=True, capture_output=True, text=True)
     jobs = [(c, r, s, m) for c in a.cases for r in a.records for s in range(a.perturbed + 1) for m in a.modes]
     t0 = time.monotonic()
     rows = []

@@ -10,7 +10,9 @@
 #   perturbed plant: --set plant.uncertainty.seed=N (the benchmark's sigmas)
 #   compensation:   --set controller.compensation=benchmark_sample (the
 #                   benchmark's sample controller), feedforward or ff+fb with
-#                   --set controller.model=data/rths_benchmark/controller.json
+#                   --set controller.model=CONTROLLER.json from
+#                   marths design data/rths_benchmark/plant-model.json
+#                     --weights data/models/paper-sdof-lqg.yaml --out CONTROLLER.json
 #                   (docs/benchmark.md)
 #
 # Uncompensated, the transfer system's lag at the first mode acts as negative
@@ -79,14 +81,18 @@ plant:
   # The benchmark's sensor noise: displacement noise power 6.25e-14 and force
   # 1.16e-3 at 1/4096 s, std sqrt(P fs): 0.016 mm and 2.18 N. Its converters
   # are 18 bit over +-3.8 V; the volts-to-SI gains are not in the data, so the
-  # 18 bits span each channel's range here (0.39 um on +-50.8 mm, 0.068 N on
-  # +-8.9 kN).
+  # 18 bits span each channel's range here (0.39 um on +-50.8 mm, 0.50 N on
+  # +-65 kN). The x load cell's range covers the specimen over the whole
+  # stroke (k_e x 50.8 mm = 60.5 kN): with a smaller one (8.9 kN) an unstable
+  # run clips the measured force and settles into a limit cycle instead of
+  # reaching the pose limit, and case 3 under Kobe (8.8 kN in the reference)
+  # would clip too.
   stroke:
     range: [50.8 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]
     noise_std: [0.016 mm, 0.016 mm, 0.016 mm, 0.0002, 0.0002, 0.0002]
     bits: 18
   force:
-    range: [8.9 kN, 4.5 kN, 12.3 kN, 1.13 kN m, 2.03 kN m, 1.13 kN m]
+    range: [65 kN, 4.5 kN, 12.3 kN, 1.13 kN m, 2.03 kN m, 1.13 kN m]
     noise_std: [2.18 N, 2.18 N, 2.18 N, 0.5 N m, 0.5 N m, 0.5 N m]
     bits: 18
   ext:

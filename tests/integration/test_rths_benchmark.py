@@ -9,17 +9,21 @@ end in lockstep (deploy/examples/rths-benchmark-case1.yaml; DDS domains
   benchmark_sample  the benchmark's own sample controller: completes, no
                     interlock;
   feedforward       marths' feedforward, and
-  ff+fb             marths' feedforward-feedback, both from the checked-in
-                    design of the benchmark plant
-                    (data/rths_benchmark/controller.json, its README):
-                    complete, no interlock.
+  ff+fb             marths' feedforward-feedback, both designed here by
+                    `marths design` from the checked-in model of the
+                    benchmark plant (data/rths_benchmark/plant-model.json,
+                    marths sysid of the example; its README) with the paper
+                    rig's LQG weights: complete, no interlock.
 
 Asserted on the criteria J1-J9 of summary.json (benchmark_j, computed by
 marths run against the whole structure integrated by CVODE): the goals of
 the benchmark comparison, ff+fb lower J2 and J4 than the sample controller,
 and J1 of ff+fb under 1 ms; the hybrid result rebuilt offline from the
 recorded forces agrees with numsub's targets (reconstruction_error, numsub's
-ERK4 against CVODE: measured about 1e-8 of the peak, bound 1e-6).
+ERK4 against CVODE: measured about 1e-8 of the peak, bound 1e-6); and J4/J5
+agree with an independent reference computed here (scipy: the distributed
+M, K, C, exact step with a_g linear over it) to 1e-4 of their value
+(measured 1.2e-6).
 """
 import json
 import os
@@ -28,19 +32,54 @@ import time
 import unittest
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+import scipy.io
+import scipy.linalg as sl
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import compensation_testlib as lib  # noqa: E402
 from compensation_testlib import SRC  # noqa: E402
 
 EXAMPLE = os.path.join(SRC, "deploy/examples/rths-benchmark-case1.yaml")
-CONTROLLER = os.path.join(SRC, "data/rths_benchmark/controller.json")
+MODEL = os.path.join(SRC, "data/rths_benchmark/plant-model.json")
+WEIGHTS = os.path.join(SRC, "data/models/paper-sdof-lqg.yaml")
 
 
-def run(tmp, mode, domain):
+def independent_j4_j5(out, case=1):
+    """J4, J5 of a run against the whole structure integrated here, from the
+    distributed matrices (not numsub's) and the csv record."""
+    d = os.path.join(SRC, "data/rths_benchmark")
+    mat = {m: scipy.io.mmread(os.path.join(d, f"case{case}_{m}.mtx")) for m in "MKC"}
+    M, K, C = (np.asarray(mat[m].toarray() if hasattr(mat[m], "toarray") else mat[m]) for m in "MKC")
+    ts = np.genfromtxt(os.path.join(out, "timeseries.csv"), delimiter=",", names=True)
+    with open(os.path.join(out, "summary.json")) as f:
+        dt = 1.0 / json.load(f)["sim_rate_hz"]
+    xt = ts["x_target_0"]
+    t = np.arange(len(xt)) * dt
+    rec = np.genfromtxt(os.path.join(d, "elcentro_unscaled.csv"), delimiter=",", skip_header=1)
+    ag = np.interp(t, rec[:, 0], 0.4 * rec[:, 1], right=0.0)
+    n = 3
+    Z = np.zeros((2 * n + 2, 2 * n + 2))
+    Z[:n, n:2 * n] = np.eye(n)
+    Z[n:2 * n, :n] = -np.linalg.solve(M, K)
+    Z[n:2 * n, n:2 * n] = -np.linalg.solve(M, C)
+    Z[n:2 * n, 2 * n] = -1.0  # -iota a_g, iota = 1 on every floor
+    Z[2 * n, 2 * n + 1] = 1.0
+    Phi = sl.expm(Z * dt)
+    y = np.zeros(2 * n)
+    ref = np.zeros(len(xt))
+    for k in range(len(xt) - 1):
+        y = (Phi @ np.concatenate([y, [ag[k], (ag[k + 1] - ag[k]) / dt]]))[:2 * n]
+        ref[k + 1] = y[0]
+    e = xt - ref
+    return np.std(e) / np.std(ref) * 100, np.max(np.abs(e)) / np.max(np.abs(ref)) * 100
+
+
+def run(tmp, mode, domain, controller):
     out = os.path.join(tmp, mode)
     sets = ["qos.lease=5s", f"controller.compensation={mode}"]
     if mode in ("feedforward", "ff+fb"):
-        sets.append(f"controller.model={CONTROLLER}")
+        sets.append(f"controller.model={controller}")
     t0 = time.monotonic()
     r = lib.run_lockstep(EXAMPLE, out, domain, sets, timeout=900)
     with open(os.path.join(out, "summary.json")) as f:
@@ -53,8 +92,9 @@ class RthsBenchmark(lib.TmpDirTest):
 
     def test_case1_elcentro_every_mode(self):
         modes = ["none", "benchmark_sample", "feedforward", "ff+fb"]
+        ctl = lib.design(self.tmp, "--weights", WEIGHTS, model=MODEL)
         with ThreadPoolExecutor(2) as pool:
-            futures = {m: pool.submit(run, self.tmp, m, 180 + i) for i, m in enumerate(modes)}
+            futures = {m: pool.submit(run, self.tmp, m, 180 + i, ctl) for i, m in enumerate(modes)}
             res = {m: f.result() for m, f in futures.items()}
         j = {}
         for m in modes:
@@ -74,15 +114,22 @@ class RthsBenchmark(lib.TmpDirTest):
                 self.assertFalse(s["completed"])
                 self.assertLess(s["steps_completed"], s["steps_planned"])
                 self.assertTrue(interlocks, r.stdout[-2000:])
-                # Stopped by the interlock, not by a failure elsewhere: every
-                # service ended, the plant at rest (its exit code 0).
-                self.assertEqual(s["services"]["plant"]["exit_code"], 0, s["services"])
-                self.assertEqual(s["services"]["numsub"]["exit_code"], 0, s["services"])
+                # Stopped by the pose interlock, before the stroke's end, and
+                # nothing else failed: every service ended with 3 (the test
+                # stopped before its end, docs/running-a-test.md).
+                self.assertIn("Cartesian command past its limit", interlocks[0]["message"])
+                for name in ("controller", "numsub", "plant"):
+                    self.assertEqual(s["services"][name]["exit_code"], 3, s["services"])
+                self.assertLess(b["reconstruction_error"], 1e-6)
             else:
                 self.assertEqual(r.returncode, 0, f"{m}: " + r.stdout[-2000:] + r.stderr[-2000:])
                 self.assertTrue(s["completed"], m)
                 self.assertEqual(interlocks, [], m)
                 self.assertTrue(b["complete"], m)
+        j4, j5 = independent_j4_j5(os.path.join(self.tmp, "benchmark_sample"))
+        print(f"benchmark_sample, independent reference: J4 {j4:.4f} %, J5 {j5:.4f} %", file=sys.stderr)
+        self.assertAlmostEqual(j["benchmark_sample"]["J4"] / j4, 1.0, delta=1e-4)
+        self.assertAlmostEqual(j["benchmark_sample"]["J5"] / j5, 1.0, delta=1e-4)
         self.assertLess(j["ff+fb"]["J2"], j["benchmark_sample"]["J2"])
         self.assertLess(j["ff+fb"]["J4"], j["benchmark_sample"]["J4"])
         self.assertLess(j["ff+fb"]["J1"], 1.0)
