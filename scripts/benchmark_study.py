@@ -71,10 +71,10 @@ def run_in(a, case, record, seed, mode, domain):
     with open(summary) as f:
         s = json.load(f)
     b = s.get("benchmark_j") or {}
-    row = {"case": case, "record": record, "seed": seed, "mode": mode, "completed": s["completed"],
-           "stopped_at_s": None if s["completed"] else s["steps_completed"] / s["sim_rate_hz"],
+    row = {"case": case, "record": record, "seed": seed, "mode": mode, "completed": s["result"] == "completed",
+           "stopped_at_s": None if s["result"] == "completed" else s["steps_completed"] / s["sim_rate_hz"],
            "wall_s": s["wall_time_s"], "criteria": b.get("criteria"), "error": b.get("error")}
-    if not s["completed"]:
+    if s["result"] != "completed":
         why = [e["message"] for e in s["events"] if e["code"] == "interlock"]
         row["stop"] = why[0] if why else (s.get("failure") or "stopped early")
     return name, row

@@ -104,14 +104,14 @@ class RthsBenchmark(lib.TmpDirTest):
             self.assertNotIn("error", b, f"{m}: {b}")
             c = b["criteria"]
             j[m] = c
-            print(f"{m}: {'completed' if s['completed'] else 'stopped'} {s['steps_completed']}/{s['steps_planned']} "
+            print(f"{m}: {s['result']} {s['steps_completed']}/{s['steps_planned']} "
                   f"steps; " + ", ".join(f"{k} {c[k]:.3f}" for k in c if c[k] is not None) +
                   f"; reconstruction {b['reconstruction_error']:.1e} ({secs:.0f} s wall)", file=sys.stderr)
             self.assertLess(b["reconstruction_error"], 1e-6, m)
             interlocks = [e for e in s["events"] if e["code"] == "interlock" and e["source"] == "controller"]
             if m == "none":
                 self.assertNotEqual(r.returncode, 0)
-                self.assertFalse(s["completed"])
+                self.assertEqual(s["result"], "failed")
                 self.assertLess(s["steps_completed"], s["steps_planned"])
                 self.assertTrue(interlocks, r.stdout[-2000:])
                 # Stopped by the pose interlock, before the stroke's end, and
@@ -123,7 +123,7 @@ class RthsBenchmark(lib.TmpDirTest):
                 self.assertLess(b["reconstruction_error"], 1e-6)
             else:
                 self.assertEqual(r.returncode, 0, f"{m}: " + r.stdout[-2000:] + r.stderr[-2000:])
-                self.assertTrue(s["completed"], m)
+                self.assertEqual(s["result"], "completed", m)
                 self.assertEqual(interlocks, [], m)
                 self.assertTrue(b["complete"], m)
         j4, j5 = independent_j4_j5(os.path.join(self.tmp, "benchmark_sample"))
