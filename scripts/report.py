@@ -97,10 +97,10 @@ def benchmark_lines(out):
     if not b:
         return []
     if "error" in b:
-        return ["", f"RTHS benchmark criteria not computed: {b['error']}"]
+        return [f"RTHS benchmark criteria not computed: {b['error']}"]
     c = b["criteria"]
     fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
-    return ["", f"RTHS benchmark criteria over {b['steps']} steps ({'whole record' if b['complete'] else 'stopped early'}; "
+    return [f"RTHS benchmark criteria over {b['steps']} steps ({'whole record' if b['complete'] else 'stopped early'}; "
             f"reference: {b['reference']})", "",
             "| J1 ms | J2 % | J3 % | J4 % | J5 % | J6 % | J7 % | J8 % | J9 % |", "|---|---|---|---|---|---|---|---|---|",
             "| " + " | ".join(f"{c['J1']:.1f}" if k == "J1" and c[k] is not None else fmt(c[k])
