@@ -103,6 +103,35 @@ TEST(PlantModel, FrequencyResponseMatchesAnalyticTransferFunction) {
   EXPECT_THROW((void)plant.frequency_response(-1, 1.0), std::out_of_range);
 }
 
+// The RTHS benchmark's transfer system as distributed: G_plant = gain G_s G0
+// / (1 + G_s G0), G0 = G_a G_e / (1 + G_a G_e G_csi), written here from its
+// blocks (data/rths_benchmark/README.distributed.md); the model with kp 1
+// and gain 1.0261 must be it. Reference values (numpy, the same formula):
+// |H| 0.91591 and 23.741 ms at 3.6 Hz, DC gain 1.00751.
+TEST(PlantModel, BenchmarkTransferSystemWithItsGain) {
+  PlantParams p;
+  p.actuator[0].kp = 1.0;
+  p.actuator[0].gain = 1.0261;
+  const double me = 29.13, ke = 1190e3, ce = 2 * 0.0097 * std::sqrt(ke * me);
+  p.specimen[0] = {me, ce, ke};
+  const AxisPlant plant(p, kDt);
+  const ActuatorParams& a = p.actuator[0];
+  for (double f : {0.01, 1.0, 3.6, 16.0, 38.0}) {
+    const std::complex<double> s(0.0, kTwoPi * f);
+    const std::complex<double> gs = a.a1b0 / (s * s + a.beta1 * s + a.beta2), ga = 1.0 / (s + a.a3),
+                               ge = 1.0 / (me * s * s + ce * s + ke), gcsi = a.a2 * s;
+    const std::complex<double> g0 = ga * ge / (1.0 + ga * ge * gcsi);
+    const std::complex<double> expected = a.gain * gs * g0 / (1.0 + gs * g0);
+    EXPECT_LT(std::abs(plant.frequency_response(0, f) - expected) / std::abs(expected), 1e-9) << f;
+  }
+  const std::complex<double> h = plant.frequency_response(0, 3.6);
+  EXPECT_NEAR(std::abs(h), 0.91591, 5e-5);
+  EXPECT_NEAR(-std::arg(h) / (kTwoPi * 3.6) * 1e3, 23.741, 0.005);
+  EXPECT_NEAR(std::abs(plant.frequency_response(0, 0.0)), 1.00751, 5e-5);
+  p.actuator[0].gain = 0.0;
+  EXPECT_THROW(AxisPlant(p, kDt), std::invalid_argument);
+}
+
 TEST(PlantModel, StepSettlesAtDcGain) {
   const PlantParams p;
   AxisPlant plant(p, kDt);
