@@ -24,7 +24,7 @@ summary.json there) are not run again: a study can be resumed.
   scripts/benchmark_study.py --out runs/benchmark [--cases 1 2 3 4]
       [--records elcentro kobe morgan_hill] [--perturbed 20]
       [--modes none benchmark_sample feedforward ff+fb] [--parallel 2]
-      [--domain 190] [--docs docs/benchmark] [--bin build/bin]
+      [--domain 190] [--docs docs/benchmark] [--bin build/bin] [--no-run]
 """
 import argparse
 import json
@@ -55,7 +55,7 @@ def run_in(a, case, record, seed, mode, domain):
     name = f"case{case}_{record}_{'nominal' if seed == 0 else f'seed{seed}'}_{mode.replace('+', '')}"
     out = os.path.join(a.out, name)
     summary = os.path.join(out, "summary.json")
-    if not os.path.exists(summary):
+    if not os.path.exists(summary) and not a.no_run:
         sets = ["qos.lease=5s", f"controller.compensation={mode}",
                 f"ground_motion.file={os.path.join(SRC, 'data/rths_benchmark', RECORDS[record])}"]
         if seed:
@@ -67,7 +67,8 @@ def run_in(a, case, record, seed, mode, domain):
                "--set", f"test.domain_id={domain}"] + [x for s in sets for x in ("--set", s)]
         subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     if not os.path.exists(summary):
-        return name, {"case": case, "record": record, "seed": seed, "mode": mode, "error": "no summary.json"}
+        return name, {"case": case, "record": record, "seed": seed, "mode": mode,
+                      "error": "not run" if a.no_run else "no summary.json"}
     with open(summary) as f:
         s = json.load(f)
     b = s.get("benchmark_j") or {}
@@ -143,7 +144,9 @@ def box_plots(rows, a):
             ax.plot(pos, nominal, "rx", label="nominal plant")
             ax.set_xticks(pos)
             ax.set_xticklabels(labels, fontsize=7, rotation=90)
-            ax.set_yscale("log")
+            vals = [v for d in data for v in d] + nominal
+            if any(np.isfinite(v) and v > 0 for v in vals):  # J spans decades across the modes
+                ax.set_yscale("log")
             ax.set_ylabel(f"{k} (%)")
             ax.set_title(f"Case {case}: {k} over {a.perturbed} perturbed plants")
             ax.legend(fontsize=8)
@@ -167,17 +170,19 @@ def main():
     p.add_argument("--domain", type=int, default=190)
     p.add_argument("--docs", default=os.path.join(SRC, "docs/benchmark"))
     p.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
+    p.add_argument("--no-run", action="store_true",
+                   help="run nothing: the table and plots of the runs already in OUT (the others left out)")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     os.makedirs(a.docs, exist_ok=True)
-    if a.controller is None and set(a.modes) & {"feedforward", "ff+fb"}:
+    if a.controller is None and set(a.modes) & {"feedforward", "ff+fb"} and not a.no_run:
         a.controller = os.path.join(a.out, "controller.json")
         subprocess.run([os.path.join(a.bin, "marths"), "design", os.path.join(SRC, "data/rths_benchmark/plant-model.json"),
                         "--weights", os.path.join(SRC, "data/models/paper-sdof-lqg.yaml"), "--out", a.controller],
                        check=True, capture_output=True, text=True)
     jobs = [(c, r, s, m) for c in a.cases for r in a.records for s in range(a.perturbed + 1) for m in a.modes]
     t0 = time.monotonic()
-    rows = []
+    rows = []  # a run not made (--no-run) is left out of the table and plots
     domains = queue.Queue()
     for d in range(a.parallel):
         domains.put(a.domain + d)
@@ -185,6 +190,8 @@ def main():
         futures = [pool.submit(one_run, a, c, r, s, m, domains) for (c, r, s, m) in jobs]
         for f in futures:
             name, row = f.result()
+            if row.get("error") == "not run":
+                continue
             rows.append(row)
             c = row.get("criteria") or {}
             print(f"{name}: " + (", ".join(f"{k} {fmt(c.get(k), k)}" for k in J) if c else row.get("error", "")),
