@@ -202,7 +202,7 @@ def main():
     with open(os.path.join(a.docs, "table.md"), "w") as f:
         f.write(table(rows, a))
     written = box_plots(rows, a)
-    print(f"benchmark_study: {len(jobs)} runs in {wall:.0f} s; wrote {os.path.join(a.docs, 'table.md')}, "
+    print(f"benchmark_study: {len(rows)} of {len(jobs)} runs in the table, {wall:.0f} s; wrote {os.path.join(a.docs, 'table.md')}, "
           + ", ".join(written))
 
 
