@@ -112,7 +112,7 @@ def table(rows, a):
                     for label, f in (("median", np.median), ("worst", np.max)):
                         vals = [f([r["criteria"][k] for r in per if r["criteria"][k] is not None] or [np.nan])
                                 for k in J]
-                        lines.append(f"| {record} | {mode} | {label}{note} | " +
+                        lines.append(f"| {record} | {mode} | {label} of {len(per)}{note} | " +
                                      " | ".join(fmt(v, k) for v, k in zip(vals, J)) + " |")
         lines.append("")
     return "\n".join(lines) + "\n"
