@@ -72,6 +72,7 @@ void write_run_summary(const std::filesystem::path& file, const RunSummary& s) {
   j["recorder"] = s.recorder;
   j["parameter_changes"] = s.parameter_changes.is_null() ? Json::array() : s.parameter_changes;
   j["events"] = s.events.is_null() ? Json::array() : s.events;
+  j["benchmark_j"] = s.benchmark_j;
   write_json(file, j);
 }
 
@@ -135,6 +136,7 @@ RunSummary read_run_summary(const std::filesystem::path& file) {
   s.recorder = member(j, "recorder");
   s.events = member(j, "events");
   s.parameter_changes = member(j, "parameter_changes");
+  s.benchmark_j = member(j, "benchmark_j");
   return s;
 }
 

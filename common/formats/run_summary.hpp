@@ -46,6 +46,9 @@ struct RunSummary {
   Json slow_down, deadline_missed, samples_lost, index_gaps, latency, loops, services, recorder, events;
   // The operator's changes of tunable parameters: [{name, old, new, step, tick, source}].
   Json parameter_changes;
+  // The RTHS benchmark's J1..J9 (evaluation.benchmark_j), as the run
+  // computed them (services/marths/benchmark_eval.hpp); null when not asked.
+  Json benchmark_j;
 };
 
 // Throws naming the file if it cannot be written.

@@ -11,11 +11,18 @@
 
 namespace marths::plant {
 
+UncertaintySigma uncertainty_sigma_of(const TestDefinition& t) {
+  UncertaintySigma s;
+  s.stiffness_abs = t.plant.uncertainty_stiffness_std;
+  s.stiffness_nominal = t.plant.model == "axis" ? t.plant.stiffness[0] : t.plant.column.lateral_stiffness;
+  return s;
+}
+
 PlantParams axis_params_from(const TestDefinition& t) {
   PlantParams p;
   for (int i = 0; i < 6; ++i) {
     const ActuatorConfig& a = t.plant.actuator[i];
-    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp};
+    p.actuator[i] = {a.a1b0, a.a2, a.a3, a.beta1, a.beta2, a.kp, a.gain};
     p.specimen[i] = {t.plant.mass[i], t.plant.damping[i], t.plant.stiffness[i]};
     p.stroke[i] = {t.plant.stroke.range[i], t.plant.stroke.noise_std[i], t.plant.stroke.bits};
     p.force[i] = {t.plant.force.range[i], t.plant.force.noise_std[i], t.plant.force.bits};
@@ -23,7 +30,7 @@ PlantParams axis_params_from(const TestDefinition& t) {
   }
   p.seed = t.plant.seed;
   if (t.plant.uncertainty) {  // as lbcb_params_from does for the box
-    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator);
+    const UncertaintyDraw d = draw_uncertainty(t.plant.uncertainty_seed, p.actuator, uncertainty_sigma_of(t));
     apply_uncertainty(d, p.actuator);
     for (SpecimenParams& s : p.specimen) s.stiffness *= d.stiffness_factor;
   }

@@ -11,8 +11,14 @@
 #include "common/config.hpp"
 #include "services/plant/hardware_interface.hpp"
 #include "services/plant/plant_model.hpp"
+#include "services/plant/uncertainty.hpp"
 
 namespace marths::plant {
+
+// The uncertainty's sigmas of a definition: plant.uncertainty.stiffness_std
+// (N/m, the RTHS benchmark's) relative to the specimen's nominal stiffness
+// (the x DOF's on the axis model, the column's on the LBCB).
+UncertaintySigma uncertainty_sigma_of(const TestDefinition& t);
 
 // The axis box's parameters from a test definition (with the drawn
 // uncertainty, as lbcb_params_from does for the LBCB).

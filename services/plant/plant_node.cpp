@@ -44,7 +44,7 @@ std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
   std::array<ActuatorParams, 6> a{};
   for (int i = 0; i < 6; ++i) {
     const ActuatorConfig& c = t.plant.actuator[i];
-    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp};
+    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp, c.gain};
   }
   return a;
 }
@@ -106,7 +106,7 @@ class PlantNode {
     }
     if (t_.plant.uncertainty && t_.plant.backend == "emulator") {
       // What this plant drew: an Event (recorded, and logged).
-      const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_)));
+      const std::string drew = describe(draw_uncertainty(t_.plant.uncertainty_seed, nominal_actuators(t_), uncertainty_sigma_of(t_)));
       node_.event(marths_SEVERITY_INFO, "plant_uncertainty", drew);
     }
     publish_scan();  // the rest state, before any command (command_tick 0)
