@@ -37,3 +37,8 @@ marths_fuzz(hosts marths_dds SOURCES ${PROJECT_SOURCE_DIR}/services/marths/hosts
 marths_fuzz(controller_samples marths_controller_model marths_lbcb)
 marths_fuzz(plant_samples marths_plant_model)
 marths_fuzz(numsub_samples marths_numsub_model)
+
+# Datagrams and messages from other programs: a real-time target's scans and
+# the plant's commands (UDP), OpenFresco clients' setup and messages (TCP).
+marths_fuzz(udp_datagram marths_udp_layout)
+marths_fuzz(openfresco_messages marths_openfresco_protocol)
