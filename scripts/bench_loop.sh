@@ -1,17 +1,35 @@
 #!/usr/bin/env bash
-# Loop benchmark (issue: the maRTHS loop end to end). In one invocation, on
-# this host: the timer's own limit (cyclictest), the DDS loopback round trip
-# (ddsperf ping-pong), then the paper example in realtime mode at control
-# rates 1024, 2048 and 4096 Hz and once in lockstep. Prints a markdown report
-# and keeps every run under runs/bench/.
+# Loop benchmark: how often the loop misses against how often the machine's
+# own timer does, in one invocation on this host.
+#   1. cyclictest alone on the controller's core at each loop period
+#      (488, 244, 122 us): the rate of wake-ups later than one period;
+#   2. ddsperf ping-pong on loopback at 2048, 4096 and 8192 Hz;
+#   3. the paper example in realtime at control 2048, 4096 and 8192 Hz
+#      (simulation 1024 Hz), and once in lockstep at 4096 Hz;
+#   4. the 4096 Hz run again with cyclictest beside it on the same core at a
+#      higher priority (what the loop makes the kernel do to a thread above it).
+# The load average is read before and after; a report taken on a busy machine
+# says so in its first line. Every run is kept under runs/bench/.
 # Usage: scripts/bench_loop.sh [seconds of the record, default: all of it]
+#   BENCH_TIMER_S   seconds of each cyclictest alone (default 30)
+#   BENCH_PING_S    seconds of each ddsperf ping (default 20)
+#   BENCH_BIN       where the marths binaries are (default build/bin)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dur=${1:-0}
+timer_s=${BENCH_TIMER_S:-30}
+ping_s=${BENCH_PING_S:-20}
 out=runs/bench
 rm -rf "$out"; mkdir -p "$out"
-bin=build/bin
+bin=${BENCH_BIN:-build/bin}
 example=deploy/examples/paper-sdof.yaml
+core=1   # the controller's and the plant's core (realtime.controller_cpu)
+
+busy() {  # other processes using CPU now: the reason a report is not idle
+  ps -eo pcpu=,pid=,comm= --sort=-pcpu | awk -v self=$$ '$1 > 5 && $2 != self && $3 != "ps" {print $3 " " $1 "%"}' | head -5 | paste -sd, -
+}
+cut -d' ' -f1-3 /proc/loadavg > "$out/load_before.txt"
+busy > "$out/busy_before.txt" || true
 
 cat > "$out/loopback.xml" <<XML
 <CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
@@ -19,15 +37,19 @@ cat > "$out/loopback.xml" <<XML
 <Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>
 XML
 
-echo "bench: cyclictest (SCHED_FIFO 80, CPU 1, 244 us interval, 30 s)" >&2
-cyclictest -m -p 80 -a 1 -i 244 -D 30 -q -h 20000 > "$out/cyclictest.txt" 2>&1 || true
+# -h: a histogram in 1-us bins up to 100 ms, so that wake-ups later than one
+# period can be counted, not only the maximum.
+for period in 488 244 122; do
+  echo "bench: cyclictest alone (SCHED_FIFO 80, CPU $core, $period us interval, $timer_s s)" >&2
+  cyclictest -m -p 80 -a $core -i $period -D "$timer_s" -q -h 100000 > "$out/cyclictest_$period.txt" 2>&1 || true
+done
 
-for rate in 1000 4096; do
-  echo "bench: ddsperf ping-pong at $rate Hz, 20 s" >&2
-  CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D 22 -i 91 pong > "$out/ddsperf_pong_$rate.txt" 2>&1 &
+for rate in 2048 4096 8192; do
+  echo "bench: ddsperf ping-pong at $rate Hz, $ping_s s" >&2
+  CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D $((ping_s + 2)) -i 91 pong > "$out/ddsperf_pong_$rate.txt" 2>&1 &
   pong=$!
   sleep 1
-  CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D 20 -i 91 ping ${rate}Hz > "$out/ddsperf_ping_$rate.txt" 2>&1 || true
+  CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D "$ping_s" -i 91 ping ${rate}Hz > "$out/ddsperf_ping_$rate.txt" 2>&1 || true
   wait $pong || true
 done
 
@@ -37,9 +59,20 @@ run() {  # name mode control sim
     --set test.domain_id=90 --set rates.control=$3 --set rates.simulation=$4 --set test.duration=$dur \
     > "$out/$1.txt" 2>&1 || true
 }
-run rt1024 realtime 1024 512
 run rt2048 realtime 2048 1024
 run rt4096 realtime 4096 1024
+run rt8192 realtime 8192 1024
 run lockstep4096 lockstep 4096 1024
 
+# cyclictest above the loop (SCHED_FIFO 85 against the loop's 80), for the
+# length of the run; SIGINT makes it print its histogram.
+echo "bench: marths run realtime 4096 Hz with cyclictest beside it (SCHED_FIFO 85, CPU $core)" >&2
+cyclictest -m -p 85 -a $core -i 244 -q -h 100000 > "$out/cyclictest_beside_244.txt" 2>&1 &
+ct=$!
+run rt4096_beside realtime 4096 1024
+kill -INT $ct 2>/dev/null || true
+wait $ct || true
+
+cut -d' ' -f1-3 /proc/loadavg > "$out/load_after.txt"
+busy > "$out/busy_after.txt" || true
 /usr/bin/python3 scripts/bench_report.py "$out"

@@ -1,25 +1,43 @@
 #!/usr/bin/python3
-"""Markdown report of scripts/bench_loop.sh's output folder."""
+"""Markdown report of scripts/bench_loop.sh's output folder: each loop rate's
+overruns against the timer's own late wake-ups at that period, and the
+lockstep round trip against ddsperf's ping-pong."""
 import json
 import os
 import platform
 import re
-import subprocess
+import statistics
 import sys
 
 out = sys.argv[1]
+PERIOD_US = {2048: 488, 4096: 244, 8192: 122}
+IDLE_LOAD = 0.5
+
+
+def read(path):
+    try:
+        return open(path).read().strip()
+    except OSError:
+        return ""
 
 
 def cyclictest(path):
-    hist, mx = {}, None
+    """Wake-up lateness from cyclictest's 1-us histogram: count, quantiles, and
+    the number of wake-ups later than `period` us (overflows count as late)."""
+    if not os.path.exists(path):
+        return None
+    hist, mx, overflows = {}, None, 0
     for line in open(path):
-        m = re.match(r"^(\d+)\s+(\d+)", line)
+        m = re.match(r"^(\d+)\s+(\d+)\s*$", line)
         if m:
-            hist[int(m.group(1))] = int(m.group(2))
+            hist[int(m.group(1))] = hist.get(int(m.group(1)), 0) + int(m.group(2))
         m = re.search(r"# Max Latencies:\s+(\d+)", line)
         if m:
             mx = int(m.group(1))
-    n = sum(hist.values())
+        m = re.search(r"# Histogram Overflows:\s+(\d+)", line)
+        if m:
+            overflows = int(m.group(1))
+    n = sum(hist.values()) + overflows
     if n == 0:
         return None
 
@@ -29,24 +47,35 @@ def cyclictest(path):
             acc += hist[us]
             if acc >= p * n:
                 return us
-        return max(hist)
+        return mx
 
-    return {"n": n, "p50": q(0.5), "p99": q(0.99), "max": mx}
+    def late(period):
+        return sum(c for us, c in hist.items() if us > period) + overflows
+
+    return {"n": n, "p50": q(0.5), "p99": q(0.99), "max": mx, "late": late}
 
 
 def ddsperf(path):
-    # ddsperf prints half of the round trip; report the round trip.
+    """ddsperf ping prints each second's latency (half the round trip); this
+    returns round trips: the median second's p50 and p99, and the worst."""
+    if not os.path.exists(path):
+        return None
     p50, p99, mx = [], [], []
     for line in open(path):
         m = re.search(r"50% ([\d.]+)us 90% [\d.]+us 99% ([\d.]+)us max ([\d.]+)us", line)
         if m:
-            p50.append(float(m.group(1)))
-            p99.append(float(m.group(2)))
-            mx.append(float(m.group(3)))
+            p50.append(2 * float(m.group(1)))
+            p99.append(2 * float(m.group(2)))
+            mx.append(2 * float(m.group(3)))
     if not p50:
         return None
-    p50.sort()
-    return {"p50": 2 * p50[len(p50) // 2], "p99": 2 * max(p99), "max": 2 * max(mx), "seconds": len(p50)}
+    return {"p50": statistics.median(p50), "p99": statistics.median(p99), "p99_worst": max(p99),
+            "max": max(mx), "seconds": len(p50)}
+
+
+def summary(name):
+    path = f"{out}/{name}/summary.json"
+    return json.load(open(path)) if os.path.exists(path) else None
 
 
 def cpu():
@@ -59,42 +88,86 @@ def cpu():
     return platform.processor()
 
 
-print(f"Machine: {cpu()}, {os.cpu_count()} cores, kernel {platform.release()}; "
-      f"run as uid {os.getuid()}.\n")
-c = cyclictest(f"{out}/cyclictest.txt")
-if c:
-    print(f"- cyclictest (SCHED_FIFO 80, CPU 1, 244 us interval, {c['n']} wake-ups): "
-          f"lateness p50 {c['p50']} us, p99 {c['p99']} us, max {c['max']} us")
-for rate in (1000, 4096):
+def ratio(a, b):
+    if b == 0:
+        return "∞" if a > 0 else "1 (both 0)"
+    return f"{a / b:.2f}"
+
+
+before, after = read(f"{out}/load_before.txt"), read(f"{out}/load_after.txt")
+busy = read(f"{out}/busy_before.txt")
+idle = before and float(before.split()[0]) <= IDLE_LOAD and not busy
+if not idle:
+    print(f"**NOT IDLE: load average {before or '?'} before"
+          + (f", busy: {busy}" if busy else "") + ". Do not conclude from this report.**\n")
+print(f"Machine: {cpu()}, {os.cpu_count()} cores, kernel {platform.release()}; run as uid {os.getuid()}. "
+      f"Load average before {before or '?'}, after {after or '?'}.\n")
+
+print("Timer alone (cyclictest, SCHED_FIFO 80, the loop's core):\n")
+print("| period µs | wake-ups | lateness p50/p99/max µs | later than one period | rate |")
+print("|---|---|---|---|---|")
+timer = {}
+for period in (488, 244, 122):
+    c = cyclictest(f"{out}/cyclictest_{period}.txt")
+    if not c:
+        print(f"| {period} | did not run | | | |")
+        continue
+    late = c["late"](period)
+    timer[period] = late / c["n"]
+    print(f"| {period} | {c['n']} | {c['p50']}/{c['p99']}/{c['max']} | {late} | {100 * timer[period]:.4f} % |")
+
+print("\nDDS loopback ping-pong (ddsperf), round trip, median second (worst second):\n")
+print("| rate Hz | p50 µs | p99 µs | max µs |")
+print("|---|---|---|---|")
+ping = {}
+for rate in (2048, 4096, 8192):
     d = ddsperf(f"{out}/ddsperf_ping_{rate}.txt")
-    if d:
-        print(f"- ddsperf ping-pong at {rate} Hz, loopback, round trip: p50 {d['p50']:.0f} us, "
-              f"p99 (worst second) {d['p99']:.0f} us, max {d['max']:.0f} us")
-print()
-print("| run | steps | RMS % | J1 ms | overruns (ctl/plant) | deadline missed offered/requested: Command, DAQ, Target, Restoring "
-      "| ctl wake-up late p99/max us | cmd->DAQ round trip p50/p99/max us | Restoring->Target p50/p99/max us |")
+    if not d:
+        print(f"| {rate} | did not run | | |")
+        continue
+    ping[rate] = d
+    print(f"| {rate} | {d['p50']:.0f} | {d['p99']:.0f} ({d['p99_worst']:.0f}) | {d['max']:.0f} |")
+
+print("\nThe loop (paper example, controller and plant SCHED_FIFO 80 on the same core):\n")
+print("| run | steps | RMS % | overruns ctl/plant of ticks | overrun rate | ÷ timer's late rate "
+      "| deadline missed offered/requested (Command, DAQ, Target, Restoring) | ctl wake-up late p99/max µs "
+      "| cmd→DAQ round trip p50/p99/max µs |")
 print("|---|---|---|---|---|---|---|---|---|")
-for name in ("rt1024", "rt2048", "rt4096", "lockstep4096"):
-    path = f"{out}/{name}/summary.json"
-    if not os.path.exists(path):
+rows = [("rt2048", 2048), ("rt4096", 4096), ("rt8192", 8192), ("rt4096_beside", 4096), ("lockstep4096", None)]
+for name, rate in rows:
+    s = summary(name)
+    if not s:
         print(f"| {name} | did not run | | | | | | | |")
         continue
-    s = json.load(open(path))
-    dm = s["deadline_missed"]
+    loops = s.get("loops", {})
+    ctl, plant = loops.get("controller", {}), loops.get("plant", {})
+    ov = f"{ctl.get('overruns', '-')}/{plant.get('overruns', '-')} of {ctl.get('cycles', '-')}"
+    rate_txt, vs = "—", "—"
+    if rate and ctl.get("cycles"):
+        r = ctl["overruns"] / ctl["cycles"]
+        rate_txt = f"{100 * r:.4f} %"
+        if name.endswith("_beside"):
+            c = cyclictest(f"{out}/cyclictest_beside_244.txt")
+            if c:
+                br = c["late"](244) / c["n"]
+                vs = (f"{ratio(r, timer.get(244, 0))} (timer beside at FIFO 85: "
+                      f"{100 * br:.4f} %, max {c['max']} µs; ÷ {ratio(r, br)})")
+        elif PERIOD_US[rate] in timer:
+            vs = ratio(r, timer[PERIOD_US[rate]])
+    dm = s.get("deadline_missed", {})
     miss = ", ".join(f"{dm[t]['offered']}/{dm[t]['requested']}" for t in
                      ("ActuatorCommand", "DaqSample", "Target", "Restoring") if t in dm)
-    loops = s.get("loops", {})
-    ov = "/".join(str(loops[k]["overruns"]) if k in loops else "-" for k in ("controller", "plant"))
-    wl = loops.get("controller", {}).get("wake_late_us", {})
-    lat = s.get("latency", {})
-
-    def l3(key):
-        v = lat.get(key)
-        return f"{v['p50_us']:.0f}/{v['p99_us']:.0f}/{v['max_us']:.0f}" if v else "-"
-
-    rms = s["rms_error_pct"]
-    j1 = s["j1_delay_ms"]
+    wl = ctl.get("wake_late_us", {})
+    lat = s.get("latency", {}).get("controller/DaqSample")
+    l3 = f"{lat['p50_us']:.0f}/{lat['p99_us']:.0f}/{lat['max_us']:.0f}" if lat else "-"
+    rms = s.get("rms_error_pct")
     print(f"| {name} (control {s['control_rate_hz']:g} Hz, sim {s['sim_rate_hz']:g} Hz) | "
-          f"{s['steps_completed']}/{s['steps_planned']} | {rms if rms is None else f'{rms:.3f}'} | "
-          f"{j1 if j1 is None else f'{j1:.2f}'} | {ov} | {miss} | "
-          f"{wl.get('p99', '-')}/{wl.get('max', '-')} | {l3('controller/DaqSample')} | {l3('controller/Target')} |")
+          f"{s['steps_completed']}/{s['steps_planned']} | {'-' if rms is None else f'{rms:.3f}'} | {ov} | "
+          f"{rate_txt} | {vs} | {miss} | {wl.get('p99', '-')}/{wl.get('max', '-')} | {l3} |")
+
+ls = summary("lockstep4096")
+lat = ls and ls.get("latency", {}).get("controller/DaqSample")
+if lat and 4096 in ping:
+    print(f"\nLockstep round trip (command → DAQ through the plant process) p99 {lat['p99_us']:.0f} µs "
+          f"÷ ddsperf ping-pong p99 at 4096 Hz {ping[4096]['p99']:.0f} µs = "
+          f"{ratio(lat['p99_us'], ping[4096]['p99'])}.")
