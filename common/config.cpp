@@ -85,6 +85,7 @@ void apply_override(YAML::Node root, const std::string& assignment) {
     if (p.empty()) throw ConfigError(fmt::format("--set '{}': empty key component", assignment));
     parts.push_back(p);
   }
+  if (parts.empty()) throw ConfigError(fmt::format("--set '{}': expected key.path=value", assignment));
   // Walk down with fresh handles: YAML::Node assignment would alias nodes.
   std::vector<YAML::Node> chain{root};
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {

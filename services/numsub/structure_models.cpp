@@ -165,6 +165,10 @@ SparseMat read_matrix_market(const std::string& path) {
     break;
   }
   if (rows < 0) fail("missing size line");
+  // A symmetric file stores the lower triangle; its mirror must be inside too.
+  if (sym && rows != cols) {
+    fail("symmetric matrix of size " + std::to_string(rows) + " x " + std::to_string(cols) + " is not square");
+  }
   std::vector<Eigen::Triplet<double>> t;
   // A corrupt nnz must not allocate before the entries prove it: the
   // vector grows with what is read.

@@ -145,5 +145,24 @@ TEST(FuzzFindings, HostsFileKeysNamesAndValuesOfTheWrongKindAreNamed) {
   }
 }
 
+TEST(FuzzFindings, SymmetricMatrixMarketThatIsNotSquareIsRefused) {
+  // Its mirrored entries would fall outside the matrix.
+  const fs::path f = finding("matrix_market", "symmetric_not_square.mtx");
+  const std::string e = error_of<std::runtime_error>([&] { numsub::read_matrix_market(f.string()); });
+  EXPECT_NE(e.find(f.string()), std::string::npos) << e;
+  EXPECT_NE(e.find("symmetric matrix of size 3 x 2 is not square"), std::string::npos) << e;
+}
+
+TEST(FuzzFindings, SetWithABlankKeyIsRefused) {
+  std::vector<std::string> sets;
+  {
+    std::ifstream in(finding("set_override", "blank_key"));
+    for (std::string line; std::getline(in, line);) sets.push_back(line);
+  }
+  const fs::path def = fs::path(MARTHS_SOURCE_DIR) / "deploy/examples/paper-sdof.yaml";
+  const std::string e = error_of<ConfigError>([&] { load_test(def, sets); });
+  EXPECT_NE(e.find("--set ' =2 Hz': expected key.path=value"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace marths
