@@ -11,7 +11,8 @@
 #
 # Limits per input: MARTHS_FUZZ_TIMEOUT s (10), MARTHS_FUZZ_RSS_MB (1024) for
 # the process, MARTHS_FUZZ_MALLOC_MB (512) for one allocation, inputs of at
-# most MARTHS_FUZZ_MAX_LEN bytes (16384). MARTHS_FUZZ_NO_BUILD=1 runs the
+# most MARTHS_FUZZ_MAX_LEN bytes (16384); MARTHS_FUZZ_SEED (0: random) seeds the
+# mutations. MARTHS_FUZZ_NO_BUILD=1 runs the
 # targets build-fuzz/ has without building. docs/fuzzing.md.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +22,7 @@ timeout_s=${MARTHS_FUZZ_TIMEOUT:-10}
 rss_mb=${MARTHS_FUZZ_RSS_MB:-1024}
 malloc_mb=${MARTHS_FUZZ_MALLOC_MB:-512}
 max_len=${MARTHS_FUZZ_MAX_LEN:-16384}
+seed=${MARTHS_FUZZ_SEED:-0}  # 0: libFuzzer draws one; CI fixes it, so that a finding there is rerun alike
 
 if [ -z "${MARTHS_FUZZ_NO_BUILD:-}" ]; then  # set: run what build-fuzz/ has
   cmake --preset fuzz >/dev/null || exit 2
@@ -58,7 +60,7 @@ for t in "${targets[@]}"; do
   log="$bin/$t.log"
   before=$(ls "$findings" | wc -l)
   "$exe" "$work" "${dict[@]}" -max_total_time="$seconds" -timeout="$timeout_s" -rss_limit_mb="$rss_mb" \
-    -malloc_limit_mb="$malloc_mb" -max_len="$max_len" -artifact_prefix="$findings/" -print_final_stats=1 \
+    -malloc_limit_mb="$malloc_mb" -max_len="$max_len" -seed="$seed" -artifact_prefix="$findings/" -print_final_stats=1 \
     -close_fd_mask=1 >"$log" 2>&1
   rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | awk '{print $2}')
