@@ -1,6 +1,8 @@
 // The OpenFresco protocols' decoder and encoder against hand-written bytes,
 // the client-to-Cartesian mapping, and the numerical section of a test
 // definition. No sockets, no DDS.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -188,7 +190,9 @@ TEST(OpenFrescoMapping, UnitsAndDofs) {
 
 // ---- the numerical section of a test definition ----
 std::filesystem::path write_def(const std::string& numerical) {
-  const auto dir = std::filesystem::temp_directory_path() / "marths_test_openfresco_config";
+  // One folder per process: ctest may run the tests of this file in parallel.
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("marths_test_openfresco_config_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto p = dir / "t.yaml";
   std::ofstream(p) << "test: {name: of}\n"
