@@ -2,6 +2,7 @@
 // in, Restoring and commands out, against an emulated plant that follows the
 // command exactly one tick later (the lockstep pairing). No DDS, no clock.
 #include "services/controller/controller_loop.hpp"
+#include "tests/unit/controller_loop_params.hpp"
 
 #include <gtest/gtest.h>
 
@@ -24,20 +25,7 @@ constexpr double kControlHz = 4096.0, kSimHz = 1024.0;
 constexpr double kDt = 1.0 / kControlHz;
 
 LoopParams params(bool lockstep = true) {
-  LoopParams p;
-  p.ticks_per_step = 4;
-  p.control_rate_hz = kControlHz;
-  p.sim_rate_hz = kSimHz;
-  p.test_hash = kHash;
-  p.pose_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
-  p.stroke_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
-  p.velocity_limit = 0.5;
-  p.ramp_hold_s = 0.01;
-  p.ramp_velocity = 0.005;
-  p.ramp_acceleration = 0.05;
-  p.max_held_ticks = 410;
-  p.lockstep = lockstep;
-  return p;
+  return test_fixtures::small_box_loop_params(kHash, lockstep);
 }
 
 ControllerLoop make(const LoopParams& p, std::unique_ptr<kinematics::Kinematics> kin = nullptr) {

@@ -13,6 +13,7 @@
 
 #include "common/formats/controller_file.hpp"
 #include "services/controller/controller_loop.hpp"
+#include "tests/unit/controller_loop_params.hpp"
 
 namespace marths::controller {
 namespace {
@@ -21,20 +22,7 @@ constexpr std::uint64_t kHash = 0x5eed;
 constexpr double kControlHz = 4096.0, kSimHz = 1024.0;
 
 LoopParams params() {
-  LoopParams p;
-  p.ticks_per_step = 4;
-  p.control_rate_hz = kControlHz;
-  p.sim_rate_hz = kSimHz;
-  p.test_hash = kHash;
-  p.pose_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
-  p.stroke_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
-  p.velocity_limit = 0.5;
-  p.ramp_hold_s = 0.01;
-  p.ramp_velocity = 0.005;
-  p.ramp_acceleration = 0.05;
-  p.max_held_ticks = 410;
-  p.lockstep = true;
-  return p;
+  return test_fixtures::small_box_loop_params(kHash, true);
 }
 
 // A small stable LQG-like block without a roll-off: enough to act on the command.

@@ -1,0 +1,28 @@
+// The loop parameters the controller-block tests share: 4096 Hz control,
+// 1024 Hz simulation, a small box's limits and a short ramp to rest.
+#pragma once
+
+#include <cstdint>
+
+#include "services/controller/controller_loop.hpp"
+
+namespace marths::controller::test_fixtures {
+
+inline LoopParams small_box_loop_params(std::uint64_t test_hash, bool lockstep) {
+  LoopParams p;
+  p.ticks_per_step = 4;
+  p.control_rate_hz = 4096.0;
+  p.sim_rate_hz = 1024.0;
+  p.test_hash = test_hash;
+  p.pose_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
+  p.stroke_limit = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2};
+  p.velocity_limit = 0.5;
+  p.ramp_hold_s = 0.01;
+  p.ramp_velocity = 0.005;
+  p.ramp_acceleration = 0.05;
+  p.max_held_ticks = 410;
+  p.lockstep = lockstep;
+  return p;
+}
+
+}  // namespace marths::controller::test_fixtures
