@@ -110,21 +110,26 @@ class FakeTarget {
     const udp::Layout l = udp::default_layout();
     udp::Scan s;
     s.stroke = start_;
-    std::uint8_t tx[512], rx[512];
-    std::size_t n = udp::encode_scan(l, s, tx, sizeof tx);
-    (void)sock_.send(plant_, tx, n);
+    std::uint8_t start[512], tx[512], rx[512];
+    const std::size_t start_bytes = udp::encode_scan(l, s, start, sizeof start);
+    bool commanded = false;
     while (!stop_) {
-      if (!sock_.wait(5'000'000)) continue;
+      // Like a real target, the start scan is announced until the first
+      // command comes: the plant may bind its port after this thread starts,
+      // and a datagram sent to an unbound port is lost.
+      if (!commanded) (void)sock_.send(plant_, start, start_bytes);
+      if (!sock_.wait(2'000'000)) continue;
       udp::Endpoint from;
       long m;
       while ((m = sock_.receive(rx, sizeof rx, from)) >= 0) {
         udp::Command c;
         if (udp::decode_command(l, rx, static_cast<std::size_t>(m), 0, c).refusal != udp::Refusal::none) continue;
+        commanded = true;
         {
           std::lock_guard lock(m_);
           got_.push_back(c);
         }
-        n = answer_(c, tx);
+        const std::size_t n = answer_(c, tx);
         if (n > 0) (void)sock_.send(plant_, tx, n);
       }
     }
