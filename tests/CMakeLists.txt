@@ -305,6 +305,15 @@ foreach(name test_udp_matches_the_in_process_emulator test_rig_killed_holds_and_
   marths_py_test(integration/test_rig.py Rig.${name} dds 400)
 endforeach()
 add_dependencies(marths_py_test_deps marths-rig)
+# The same faults with the rig on a host of its own: two network namespaces
+# joined by a veth pair (root and `ip netns`; otherwise skipped, exit 77).
+# Domains 216..219; namespaces prefixed mhr<k|f|t>-.
+foreach(name test_rig_killed_holds_and_ramps test_foreign_sender_is_refused_and_moves_nothing
+    test_target_status_stops_the_test)
+  add_test(NAME system.${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/system/test_rig_hosts.py ${name})
+  set_tests_properties(system.${name} PROPERTIES LABELS system TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+    ENVIRONMENT "MARTHS_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MARTHS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()
 # The RTHS benchmark: its criteria J1-J9 (test_metrics above), its sample
 # controller's discrete filter against scipy's Tustin discretisation.
 add_executable(benchmark_sample_response unit/benchmark_sample_response.cpp)

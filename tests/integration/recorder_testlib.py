@@ -63,14 +63,15 @@ def wait_for_child(run, exe, timeout=20.0):
     raise AssertionError(f"{exe} not started by marths run within {timeout} s")
 
 
-def watch(out, run, until, what, timeout=90.0):
+def watch(out, run, until, what, timeout=90.0, prefix=()):
     """Reads the run's `marths monitor --json` (20 lines a second) until
     `until(view)` is true: a fault or a command then comes at an observed
-    point of the test, however fast or loaded the machine is."""
+    point of the test, however fast or loaded the machine is. `prefix` runs
+    the monitor where the run is (`ip netns exec NS` for a namespace host)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end and not os.path.exists(os.path.join(out, "test.yaml")):
         time.sleep(0.05)
-    mon = subprocess.Popen([MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
+    mon = subprocess.Popen(list(prefix) + [MARTHS, "monitor", "--test", os.path.join(out, "test.yaml"), "--json",
                             "--duration", str(int(timeout)), "--rate", "20"], stdout=subprocess.PIPE,
                            stderr=subprocess.DEVNULL, text=True)
     try:
@@ -93,9 +94,9 @@ def progress(view, service):
     return view["services"].get(service, {}).get("progress", 0)
 
 
-def wait_for_step(out, run, step, timeout=90.0):
+def wait_for_step(out, run, step, timeout=90.0, prefix=()):
     """Until numsub has answered `step` (its progress in ServiceStatus)."""
-    watch(out, run, lambda v: progress(v, "numsub") >= step, f"numsub did not reach step {step}", timeout)
+    watch(out, run, lambda v: progress(v, "numsub") >= step, f"numsub did not reach step {step}", timeout, prefix)
 
 
 def wait_for_rest(out, run, ticks, timeout=90.0):

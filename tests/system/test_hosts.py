@@ -65,10 +65,10 @@ DELAYED_SETS = [f"rates.simulation={SIM_HZ} Hz", f"rates.control={CONTROL_HZ} Hz
                 "controller.target_late_hold=1 s"]
 
 
-def skip_reason():
+def skip_reason(tools=("ip", "iptables")):
     if os.geteuid() != 0:
-        return "needs root (network namespaces, iptables)"
-    for tool in ("ip", "iptables"):
+        return f"needs root (network namespaces{', iptables' if 'iptables' in tools else ''})"
+    for tool in tools:
         if shutil.which(tool) is None:
             return f"'{tool}' is not installed"
     probe = f"{NS_PREFIX}-probe-{os.getpid()}"
