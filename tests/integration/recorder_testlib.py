@@ -87,6 +87,7 @@ def watch(out, run, until, what, timeout=90.0, prefix=()):
     finally:
         mon.terminate()
         mon.wait()
+        mon.stdout.close()
     raise AssertionError(f"{what}: the run ended or stalled first")
 
 

@@ -201,7 +201,7 @@ def check_status_stop(tc, out, returncode, output, status, drill_at):
 def main(argv):
     if len(argv) == 5 and argv[1] == "listen":
         print("ready", flush=True)
-        got = take_commands(bind_when_free(argv[2], int(argv[3]), tries=6000))
+        got = take_commands(bind_when_free(argv[2], int(argv[3]), tries=20000))
         with open(argv[4], "w") as f:
             json.dump([[sender[0], sender[1], n, list(v)] for sender, n, v in got], f)
         return 0

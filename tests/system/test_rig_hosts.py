@@ -153,25 +153,28 @@ class RigHostsTest(unittest.TestCase):
     def test_rig_killed_holds_and_ramps(self):
         with RigHosts("rk") as h:
             out, target, proc = h.start_run("killed", 216, duration=8)
+            # Ready to stand where the target was, on the rig host, as soon
+            # as its port is free, so that the kill follows the step at once.
+            got_file = h.path("after_the_fault.json")
+            listener = subprocess.Popen(h.on("rig") + ["/usr/bin/python3", TESTLIB, "listen", RIG_ADDR, str(RIG_PORT),
+                                                      got_file], stdout=subprocess.PIPE, text=True)
             try:
-                lib.wait_for_step(out, proc, 3000, prefix=h.on("lab"))  # moving by then (about 2.5 mm)
-                # Ready to stand where the target was, on the rig host, as
-                # soon as its port is free: then the target dies.
-                got_file = h.path("after_the_fault.json")
-                listener = subprocess.Popen(h.on("rig") + ["/usr/bin/python3", TESTLIB, "listen", RIG_ADDR,
-                                                          str(RIG_PORT), got_file], stdout=subprocess.PIPE, text=True)
                 self.assertEqual(listener.stdout.readline().strip(), "ready")
+                # Between two zero crossings of the response (steps 2750 and
+                # 3280), about 2 mm from rest.
+                lib.wait_for_step(out, proc, 2900, prefix=h.on("lab"))
                 with open(f"/proc/{target.pid}/cmdline", "rb") as f:
                     self.assertEqual(os.path.basename(f.read().split(b"\0")[0].decode()), "marths-rig")
                 target.kill()
                 target.wait()
                 self.assertEqual(listener.wait(timeout=60), 0)
-                listener.stdout.close()
                 output, _ = proc.communicate(timeout=150)
             finally:
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
+                for p in (proc, listener):
+                    if p.poll() is None:
+                        p.kill()
+                        p.wait()
+                listener.stdout.close()
             print(output)
             with open(got_file) as f:
                 got = [((host, port), n, tuple(v)) for host, port, n, v in json.load(f)]
