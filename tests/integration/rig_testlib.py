@@ -52,6 +52,12 @@ def rig_args(target, local_port, *extra, sets=()):
     return args + list(extra)
 
 
+def fault_tick(s):
+    """The command the watchdog left unanswered, from its Event."""
+    message = events(s, "watchdog", "plant")[0]["message"]
+    return int(message.split("after command ")[1].split()[0].rstrip(":,"))
+
+
 def events(s, code=None, source=None):
     return [e for e in s["events"] if (code is None or e["code"] == code) and (source is None or e["source"] == source)]
 
@@ -100,7 +106,7 @@ def take_commands(sock, silence=5.0):
 
 def check_rig_killed(tc, out, returncode, output, got, target, plant):
     """The rig died mid-test (SIGKILL): the watchdog names the target, the
-    plant holds and ramps to rest (what reached the target's address, from
+    plant holds the last command and ramps to rest (what reached the target's address, from
     the plant's), ends with exit code 3, the controller sees it gone and the
     test ends ABORTED with a record readable and complete up to the fault."""
     tc.assertNotEqual(returncode, 0, output)
@@ -119,8 +125,9 @@ def check_rig_killed(tc, out, returncode, output, got, target, plant):
     assert_contiguous(tc, rec)
     # Complete up to the fault: every scan the plant accepted was recorded,
     # the last one answering the command before the one left unanswered.
-    fault_tick = int(watchdog[0]["message"].split("after command ")[1].split()[0].rstrip(":,"))
-    tc.assertEqual(int(rec["DaqSample"]["command_tick"][-1]), fault_tick - 1, watchdog[0]["message"])
+    fault = fault_tick(s)
+    tc.assertEqual(int(rec["DaqSample"]["command_tick"][-1]), fault - 1, watchdog[0]["message"])
+    tc.assertEqual(int(rec["ActuatorCommand"]["tick"][-1]), fault, watchdog[0]["message"])
     # What the plant sent after the fault: from the plant's address only,
     # ticks going on, never a step, at most the ramp's velocity and
     # acceleration, ending at rest.
@@ -129,14 +136,20 @@ def check_rig_killed(tc, out, returncode, output, got, target, plant):
     c = np.array([v for _, _, v in got])
     ticks, strokes = c[:, 0], c[:, 1:]
     tc.assertTrue(np.all(np.diff(ticks) == 1), "ticks go on by one")
-    tc.assertGreater(ticks[0], rec["ActuatorCommand"]["tick"][-1] - 1)
+    # From the command left unanswered (when it came after the target died)
+    # or the hold's first tick.
+    tc.assertGreaterEqual(ticks[0], fault)
+    # The hold: the last command, unchanged, for controller.ramp_hold.
+    last_cmd = rec["ActuatorCommand"]["stroke_cmd"][-1]
+    held = ticks <= fault + round(RAMP_HOLD / DT)
+    tc.assertTrue(np.all(strokes[held] == last_cmd), "the hold is the last command")
+    tc.assertFalse(np.all(held), "the ramp after the hold reached the target's address")
     v = np.abs(np.diff(strokes, axis=0)).max() / DT
     a = np.abs(np.diff(strokes, n=2, axis=0)).max() / DT ** 2
     tc.assertLessEqual(v, RAMP_V * (1 + 1e-6), v)
     tc.assertLessEqual(a, RAMP_A * (1 + 1e-3) + 1e-9, a)
     tc.assertEqual(np.abs(strokes[-1]).max(), 0.0)
-    # It started from the last command the controller gave (a hold, then the ramp).
-    last_cmd = rec["ActuatorCommand"]["stroke_cmd"][-1]
+    # It started from the last command the controller gave.
     tc.assertLess(np.abs(strokes[0] - last_cmd).max(), RAMP_V * DT * len(got))
     tc.assertGreater(np.abs(last_cmd).max(), 5e-4, "the rig was away from rest when it died")
 

@@ -2,7 +2,8 @@
 """The physical end over UDP with the real-time target on a host of its own:
 two network namespaces joined by one veth pair,
   rig  10.212.0.1  marths-rig, the target (and 10.212.0.3: another device on
-                   the rig's network, the foreign sender)
+                   the rig's network: a second address on the
+                   rig host's link, the foreign sender)
   lab  10.212.0.2  `marths run`: controller, plant (plant.model udp), numsub,
                    recorder, and the monitor the test watches the run with
 so that the plant's commands and the target's scans cross a link between two
@@ -182,6 +183,10 @@ class RigHostsTest(unittest.TestCase):
                 print(f"after the fault, {len(got)} commands reached {TARGET} from {got[0][0]}: ticks "
                       f"{got[0][2][0]:.0f}..{got[-1][2][0]:.0f}, the last at {got[-1][2][1:]}")
             rig.check_rig_killed(self, out, proc.returncode, output, got, TARGET, (LAB_ADDR, PLANT_PORT))
+            # Ready before the kill: every command after the fault reached the
+            # dead target's address, from the hold's first tick on (or from the
+            # command left unanswered, when the plant sent it after the kill).
+            self.assertIn(got[0][2][0] - rig.fault_tick(lib.summary(out)), (0, 1))
             h.ok = True
 
     def test_foreign_sender_is_refused_and_moves_nothing(self):
