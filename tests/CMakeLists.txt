@@ -246,8 +246,10 @@ marths_py_test(integration/test_parameters.py Parameters.test_change_while_runni
 # test-artifacts/dashboard.png of the build.
 marths_py_test(integration/test_dashboard.py Dashboard.test_operate_from_the_page dds 400
   "MARTHS_ARTIFACT_DIR=${PROJECT_BINARY_DIR}/test-artifacts")
-# With DDS Security: the launcher's identity commands, the monitor's only watches (domain 195).
+# With DDS Security: the launcher's identity commands, the monitor's page only watches (domain 195).
 marths_py_test(integration/test_dashboard.py Dashboard.test_security_identities dds 300)
+# Bound to another address (127.0.0.2): nothing without the token printed at the start (domain 201).
+marths_py_test(integration/test_dashboard.py Dashboard.test_token_on_another_address dds 300)
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)

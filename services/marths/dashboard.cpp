@@ -2,6 +2,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +51,33 @@ dds::Qos plot_qos(const std::string& partition) {
 }
 
 bool is_loopback(const std::string& a) { return a == "127.0.0.1" || a == "localhost" || a == "::1"; }
+
+constexpr const char* kTokenCookie = "marths_token";
+
+// Compares in a time that does not depend on where the strings differ, so
+// that the token cannot be guessed a character at a time.
+bool same_token(const std::string& given, const std::string& token) {
+  unsigned diff = given.size() == token.size() ? 0u : 1u;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const unsigned char g = i < given.size() ? static_cast<unsigned char>(given[i]) : 0u;
+    diff |= static_cast<unsigned>(g ^ static_cast<unsigned char>(token[i]));
+  }
+  return diff == 0;
+}
+
+// The value of one cookie in a Cookie header ("a=1; b=2"), or empty.
+std::string cookie_value(const std::string& header, const std::string& name) {
+  std::size_t at = 0;
+  while (at < header.size()) {
+    const std::size_t end = std::min(header.find(';', at), header.size());
+    std::size_t b = at;
+    while (b < end && header[b] == ' ') ++b;
+    const std::size_t eq = header.find('=', b);
+    if (eq < end && header.compare(b, eq - b, name) == 0) return header.substr(eq + 1, end - eq - 1);
+    at = end + 1;
+  }
+  return {};
+}
 
 std::string random_token() {
   std::ifstream f("/dev/urandom", std::ios::binary);
@@ -363,12 +391,31 @@ int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
   const std::string token = is_loopback(o.bind) ? std::string() : random_token();
 
   httplib::Server server;
+  // On another address every request carries the token: in the address the
+  // operator opened (?token=), in a header, or in the cookie set when the
+  // page was opened with it (so that the page's own script, style sheet,
+  // events and buttons need nothing more). Without it nothing is served and
+  // nothing is sent to the test.
   auto allowed = [&](const httplib::Request& req, httplib::Response& res) {
     if (token.empty()) return true;
-    if (req.get_param_value("token") == token || req.get_header_value("X-Marths-Token") == token) return true;
+    const bool in_query = req.has_param("token");
+    const std::string given = in_query                              ? req.get_param_value("token")
+                              : req.has_header("X-Marths-Token") ? req.get_header_value("X-Marths-Token")
+                                                                   : cookie_value(req.get_header_value("Cookie"),
+                                                                                  kTokenCookie);
+    if (same_token(given, token)) {
+      if (in_query)
+        res.set_header("Set-Cookie", fmt::format("{}={}; Path=/; HttpOnly; SameSite=Strict", kTokenCookie, token));
+      return true;
+    }
+    const std::string why =
+        given.empty() ? fmt::format("marths dashboard: {} needs the access token printed at the start "
+                                    "(open the address it printed, with ?token=...)",
+                                    o.bind)
+                      : "marths dashboard: the token given is not this dashboard's (it is printed at its start)";
     res.status = 403;
-    res.set_content("marths dashboard: this address needs the access token printed at the start (?token=...)\n",
-                    "text/plain");
+    if (req.path.rfind("/api/", 0) == 0) res.set_content(Json{{"ok", false}, {"message", why}}.dump(), "application/json");
+    else res.set_content(why + "\n", "text/plain");
     return false;
   };
   server.Get("/", [&](const httplib::Request& req, httplib::Response& res) {

@@ -1,7 +1,7 @@
 """The operator station in a real browser (Debian's headless Chromium through
 chromium-driver and python3-selenium), during a lockstep run of the paper
 example with ff+fb started with `marths run --dashboard PORT`, DDS domain 193;
-and, over HTTP, the identities with DDS Security on (domain 195).
+and the access token and the identities with DDS Security on (domain 195).
 
 - the page loads, its plots receive data (their point counts grow) and the
   step counter advances;
@@ -11,7 +11,12 @@ and, over HTTP, the identities with DDS Security on (domain 195).
   refused, and the page shows the reason;
 - a change of the feedback's gain scale from the page shows in the
   controller's published parameter, in an Event, in record.mat and in
-  summary.json.
+  summary.json;
+- on another address than 127.0.0.1 (127.0.0.2, domain 201) the page, its
+  data and its buttons are refused without the token printed at the start,
+  saying why, and nothing reaches the test; with the token the page works;
+- with DDS Security on, the monitor's identity sees the test on the page and
+  its buttons and parameters are refused there with the reason.
 A screenshot of the page is kept (MARTHS_ARTIFACT_DIR, default the build's
 test-artifacts/dashboard.png).
 """
@@ -38,6 +43,32 @@ def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def call(url, post=False):
+    """The JSON answer of the dashboard (also of a refusal), and its status."""
+    import urllib.error
+    import urllib.request
+    req = urllib.request.Request(url, data=b"" if post else None, method="POST" if post else "GET")
+    try:
+        with urllib.request.urlopen(req, timeout=20) as f:
+            return f.status, f.read().decode()
+    except urllib.error.HTTPError as e:
+        return e.code, e.read().decode()
+
+
+def until(test, what, fn, seconds=60):
+    import urllib.error
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            v = fn()
+            if v:
+                return v
+        except (urllib.error.URLError, ConnectionError):
+            pass
+        time.sleep(0.2)
+    test.fail(f"not within {seconds} s: {what}")
 
 
 def browser():
@@ -157,12 +188,114 @@ class Dashboard(lib.TmpDirTest):
             self.assertEqual(float(np.asarray(p["value"]).ravel()[rows[0]]), 0.5)
             self.assertEqual(int(np.asarray(p["step"]).ravel()[rows[0]]), s["parameter_changes"][0]["step"])
 
+    def open_page(self, driver, url):
+        end = time.monotonic() + 30
+        while True:
+            try:
+                driver.get(url)
+                return
+            except Exception:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.3)
+
+    def start_dashboard(self, test_yaml, *args):
+        """`marths dashboard` of the run's test.yaml; its first line (the
+        address, with the token when there is one) is returned with it."""
+        p = subprocess.Popen([MARTHS, "dashboard", "--test", test_yaml, *args],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = p.stdout.readline()
+        self.assertIn("marths dashboard: test", line, p.stderr.read() if p.poll() is not None else "")
+        return p, line.split(" at ", 1)[1].strip()
+
+    def test_token_on_another_address(self):
+        """Bound to 127.0.0.2 the dashboard prints an address with a token:
+        without it (or with another) the page, its data and its buttons are
+        refused with the reason and the test goes on untouched; opened with
+        it, the page's plots fill and its buttons hold and resume."""
+        out = os.path.join(self.tmp, "run")
+        run = subprocess.Popen(
+            [MARTHS, "run", PAPER_EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress",
+             "--set", "test.domain_id=201", "--set", "test.duration=15 s", "--set", "qos.lease=5s"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        dash = driver = None
+        try:
+            test_yaml = os.path.join(out, "test.yaml")
+            until(self, "test.yaml", lambda: os.path.exists(test_yaml))
+            port = free_port()
+            dash, url = self.start_dashboard(test_yaml, "--bind", "127.0.0.2", "--port", str(port))
+            base = f"http://127.0.0.2:{port}"
+            self.assertTrue(url.startswith(base + "/?token="), url)
+            token = url.split("?token=", 1)[1]
+            self.assertRegex(token, "^[0-9a-f]{32}$")
+            wrong = ("0" if token[0] != "0" else "1") + token[1:]
+            # The page and its data without the token: refused, saying why.
+            code, body = call(base + "/")
+            self.assertEqual(code, 403)
+            self.assertIn("127.0.0.2 needs the access token printed at the start", body)
+            for path in ["/uPlot.iife.min.js", "/events", f"/events?token={wrong}"]:
+                code, body = call(base + path)
+                self.assertEqual(code, 403, path)
+            self.assertIn("the token given is not this dashboard's", body)
+            code, body = call(base + "/api/snapshot")
+            self.assertEqual(code, 403)
+            self.assertIn("needs the access token", json.loads(body)["message"])
+            s = until(self, "the run in the snapshot", lambda: (lambda r: (lambda j: j if j["test"]["phase"] ==
+                      "running" else None)(json.loads(r[1])) if r[0] == 200 else None)(
+                          call(f"{base}/api/snapshot?token={token}")))
+            step = s["test"]["step"]
+            # Commands and changes without the token: refused, nothing sent.
+            for path in ["/api/control/hold", f"/api/control/abort?token={wrong}",
+                         "/api/param?name=controller.ramp_hold&value=0.3",
+                         f"/api/param?name=controller.ramp_hold&value=0.3&token={wrong}"]:
+                code, body = call(base + path, post=True)
+                self.assertEqual(code, 403, path)
+                j = json.loads(body)
+                self.assertFalse(j["ok"])
+                self.assertIn("token", j["message"])
+            # In a browser: refused without it, and the reason on the page.
+            driver = browser()
+            self.open_page(driver, base + "/")
+            self.assertIn("needs the access token printed at the start",
+                          driver.find_element("tag name", "body").text)
+            self.open_page(driver, url)
+            self.wait(driver, "the page's first update with data", "return window.marths.updates > 0 && "
+                      "window.marths.snapshot.test.phase === 'running' && window.marths.points.x_x > 0")
+            s = self.snapshot(driver)
+            self.assertGreater(s["test"]["step"], step, "the test went on")
+            self.assertEqual(s["test"]["commands"], True)
+            self.assertNotIn("held", [e["code"] for e in s["events"]])
+            self.assertNotIn("aborted", [e["code"] for e in s["events"]])
+            ramp_hold = [p for p in s["parameters"] if p["name"] == "controller.ramp_hold"][0]
+            self.assertEqual(ramp_hold["change_seq"], 0)
+            # The page's buttons work with the token (its cookie).
+            a = self.answer_after(driver, "hold")
+            self.assertIn("hold: test held", a)
+            self.wait(driver, "HELD", "return window.marths.snapshot.test.phase === 'held'", 20)
+            a = self.answer_after(driver, "resume")
+            self.assertIn("resume: test running", a)
+            stdout, stderr = run.communicate(timeout=300)
+        finally:
+            if driver:
+                driver.quit()
+            for p in (dash, run):
+                if p and p.poll() is None:
+                    p.kill()
+                    p.communicate()
+        self.assertEqual(run.returncode, 0, stdout[-2000:] + stderr[-2000:])
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps_completed"], s["steps_planned"])
+        self.assertEqual(s["parameter_changes"], [])
+        codes = [e["code"] for e in s["events"]]
+        self.assertEqual(codes.count("held"), 1)
+        self.assertNotIn("aborted", codes)
+
     def test_security_identities(self):
         """DDS Security on (domain 195): the launcher's identity (marths run
-        --dashboard) holds and resumes; the monitor's sees the test and its
-        plots and every command and change is refused with the reason."""
-        import urllib.error
-        import urllib.request
+        --dashboard) holds and resumes; the monitor's page (in the browser)
+        shows the test and its plots, and its buttons and parameters are
+        refused with the reason."""
         sec = os.path.join(self.tmp, "security")
         r = subprocess.run(["bash", os.path.join(SRC, "scripts/make_security.sh"), sec, "--services",
                             "numsub,controller,plant,recorder,monitor,launcher"], capture_output=True, text=True)
@@ -173,50 +306,43 @@ class Dashboard(lib.TmpDirTest):
             [MARTHS, "run", PAPER_EXAMPLE, "--out", out, "--mode", "lockstep", "--no-progress", "--security", sec,
              "--dashboard", str(port), "--set", "test.domain_id=195", "--set", "test.duration=15 s",
              "--set", "qos.lease=5s"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        monitor = None
-
-        def call(p, path, post=False):
-            req = urllib.request.Request(f"http://127.0.0.1:{p}{path}", data=b"" if post else None,
-                                         method="POST" if post else "GET")
-            try:
-                with urllib.request.urlopen(req, timeout=20) as f:
-                    return json.load(f)
-            except urllib.error.HTTPError as e:
-                return json.load(e)
-
-        def until(what, fn, seconds=60):
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                try:
-                    v = fn()
-                    if v:
-                        return v
-                except (urllib.error.URLError, ConnectionError):
-                    pass
-                time.sleep(0.2)
-            self.fail(f"not within {seconds} s: {what}")
-
+        monitor = driver = None
         try:
             test_yaml = os.path.join(out, "test.yaml")
-            until("test.yaml", lambda: os.path.exists(test_yaml))
-            monitor = subprocess.Popen([MARTHS, "dashboard", "--test", test_yaml, "--port", str(monitor_port),
-                                        "--security", sec, "--identity", "monitor"],
-                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            s = until("the monitor's page sees the run", lambda: (lambda j: j if j["test"]["phase"] == "running"
-                      and j["plots"]["t"] else None)(call(monitor_port, "/api/snapshot")))
-            self.assertIn("identity 'monitor' may not send commands or parameters", s["test"]["commands"])
-            self.assertIn("controller.velocity_limit", [p["name"] for p in s["parameters"]])
-            for path in ["/api/control/hold", "/api/control/abort", "/api/param?name=controller.ramp_hold&value=0.3"]:
-                a = call(monitor_port, path, post=True)
-                self.assertFalse(a["ok"], path)
-                self.assertIn("Not Allowed By Security", a["message"])
-            a = until("a hold from the launcher's page", lambda: (lambda j: j if j["ok"] else None)(
-                call(port, "/api/control/hold", post=True)))
-            self.assertIn("hold: test held", a["message"])
-            a = call(port, "/api/control/resume", post=True)
-            self.assertTrue(a["ok"], a)
+            until(self, "test.yaml", lambda: os.path.exists(test_yaml))
+            monitor, url = self.start_dashboard(test_yaml, "--port", str(monitor_port), "--security", sec,
+                                                "--identity", "monitor")
+            driver = browser()
+            self.open_page(driver, url)
+            self.wait(driver, "the monitor's page sees the run", "return window.marths.updates > 0 && "
+                      "window.marths.snapshot.test.phase === 'running' && window.marths.points.x_x > 0 && "
+                      "window.marths.snapshot.parameters.length > 0")
+            self.assertIn("read only: identity 'monitor' may not send commands or parameters",
+                          driver.find_element("id", "readonly").text)
+            self.assertIn("controller.velocity_limit", [p["name"] for p in self.snapshot(driver)["parameters"]])
+            for button in ["hold", "resume"]:
+                a = self.answer_after(driver, button)
+                self.assertIn("refused: identity 'monitor' may not send commands or parameters", a)
+                self.assertIn("Not Allowed By Security", a)
+            driver.execute_script("document.getElementById('answer').textContent = ''")
+            driver.find_element("id", "abort").click()
+            driver.switch_to.alert.accept()
+            a = self.wait(driver, "an answer to abort", "const t = document.getElementById('answer').textContent;"
+                          "return t && t !== '...' ? t : null;", 20)
+            self.assertIn("Not Allowed By Security", a)
+            a = self.set_param(driver, "controller.ramp_hold", "0.3")
+            self.assertIn("refused: identity 'monitor' may not send commands or parameters", a)
+            self.assertEqual(driver.find_element("id", "answer").get_attribute("class"), "refused")
+            self.assertEqual(self.snapshot(driver)["test"]["phase"], "running")
+            a = until(self, "a hold from the launcher's page", lambda: (lambda r: r if json.loads(r[1])["ok"] else None)(
+                call(f"http://127.0.0.1:{port}/api/control/hold", post=True)))
+            self.assertIn("hold: test held", json.loads(a[1])["message"])
+            code, body = call(f"http://127.0.0.1:{port}/api/control/resume", post=True)
+            self.assertTrue(json.loads(body)["ok"], body)
             stdout, stderr = run.communicate(timeout=300)
         finally:
+            if driver:
+                driver.quit()
             for p in (monitor, run):
                 if p and p.poll() is None:
                     p.kill()
@@ -227,8 +353,9 @@ class Dashboard(lib.TmpDirTest):
         self.assertEqual(s["steps_completed"], s["steps_planned"])
         self.assertEqual(s["parameter_changes"], [])
         codes = [e["code"] for e in s["events"]]
-        self.assertIn("held", codes)
+        self.assertEqual(codes.count("held"), 1)
         self.assertIn("resumed", codes)
+        self.assertNotIn("aborted", codes)
 
 
 if __name__ == "__main__":
