@@ -8,6 +8,8 @@
 #      (simulation 1024 Hz), and once in lockstep at 4096 Hz;
 #   4. the 4096 Hz run again with cyclictest beside it on the same core at a
 #      higher priority (what the loop makes the kernel do to a thread above it).
+# The report also says where each realtime run's ticks went (the loops' breakdown
+# in summary.json: wake-up, read, compute, write, delivery per topic).
 # The load average is read before and after; a report taken on a busy machine
 # says so in its first line. Every run is kept under runs/bench/.
 # Usage: scripts/bench_loop.sh [seconds of the record, default: all of it]

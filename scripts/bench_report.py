@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Markdown report of scripts/bench_loop.sh's output folder: each loop rate's
-overruns against the timer's own late wake-ups at that period, and the
+overruns against the timer's own late wake-ups at that period, where each
+realtime run's ticks went (the loops' breakdown in summary.json), and the
 lockstep round trip against ddsperf's ping-pong."""
 import json
 import os
@@ -164,6 +165,33 @@ for name, rate in rows:
     print(f"| {name} (control {s['control_rate_hz']:g} Hz, sim {s['sim_rate_hz']:g} Hz) | "
           f"{s['steps_completed']}/{s['steps_planned']} | {'-' if rms is None else f'{rms:.3f}'} | {ov} | "
           f"{rate_txt} | {vs} | {miss} | {wl.get('p99', '-')}/{wl.get('max', '-')} | {l3} |")
+
+print("\nWhere a tick goes (realtime runs; p50/p99/max µs, to 1 µs; read and write are the DDS take and write, "
+      "delivery is a sample's DDS source timestamp to its take, so it includes the wait for the reader's tick (the "
+      "plant runs half a period after the controller); the slowest tick's work as read+compute+write):\n")
+print("| run | loop | wake-up late | read | compute | write | delivery | slowest tick |")
+print("|---|---|---|---|---|---|---|---|")
+
+
+def fig(f):
+    return f"{f['p50']:.0f}/{f['p99']:.0f}/{f['max']:.0f}" if f and f.get("count") else "-"
+
+
+for name, rate in rows:
+    s = summary(name)
+    if not s or not rate:
+        continue
+    for loop in ("controller", "plant"):
+        b = s.get("loops", {}).get(loop, {}).get("breakdown")
+        if not b:
+            print(f"| {name} | {loop} | no breakdown | | | | | |")
+            continue
+        dl = "; ".join(f"{t} {fig(f)}" for t, f in b.get("delivery_us", {}).items()) or "-"
+        sl = b.get("slowest_tick_us", {})
+        slow = (f"{sl.get('total', 0):.0f} = {sl.get('read', 0):.0f}+{sl.get('compute', 0):.0f}+"
+                f"{sl.get('write', 0):.0f}") if sl else "-"
+        print(f"| {name} | {loop} | {fig(b.get('wake_late_us'))} | {fig(b.get('read_us'))} | "
+              f"{fig(b.get('compute_us'))} | {fig(b.get('write_us'))} | {dl} | {slow} |")
 
 ls = summary("lockstep4096")
 lat = ls and ls.get("latency", {}).get("controller/DaqSample")

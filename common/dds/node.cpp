@@ -114,6 +114,48 @@ void Node::watch_loop(const rt::PeriodicLoop& loop) {
   loop_ = &loop;
 }
 
+void Node::watch_breakdown(const rt::TickBreakdown& breakdown,
+                           const std::array<std::string, rt::TickBreakdown::kDeliveryTopics>& delivery_topics) {
+  std::lock_guard lock(mutex_);
+  if (!breakdown_writer_) {
+    breakdown_topic_.emplace(participant_, topic::kLoopBreakdown);
+    breakdown_writer_.emplace(participant_, *breakdown_topic_, qos::status(test_.name, 2.0 * test_.qos.lease_s));
+  }
+  breakdown_ = &breakdown;
+  delivery_topics_ = delivery_topics;
+}
+
+namespace {
+marths_PhaseFigures figures(const Histogram& h) noexcept {
+  return {h.count(), h.quantile(0.5), h.quantile(0.99), h.max()};
+}
+}  // namespace
+
+void Node::publish_breakdown() {
+  if (!loop_ || !breakdown_ || !breakdown_writer_) return;
+  marths_LoopBreakdown b{};
+  copy_bounded(b.service, service_);
+  b.site = test_.site;
+  b.test_hash = test_.hash;
+  b.send_time_ns = wall_ns();
+  b.period_ns = loop_->period_ns();
+  b.cycles = loop_->cycles();
+  b.overruns = loop_->overruns();
+  b.wake_late = figures(loop_->wake_late_histogram());
+  b.read = figures(breakdown_->phase(rt::TickBreakdown::kRead));
+  b.compute = figures(breakdown_->phase(rt::TickBreakdown::kCompute));
+  b.write = figures(breakdown_->phase(rt::TickBreakdown::kWrite));
+  for (int i = 0; i < rt::TickBreakdown::kDeliveryTopics; ++i) {
+    copy_bounded(b.delivery_topic[i], delivery_topics_[static_cast<std::size_t>(i)]);
+    b.delivery[i] = figures(breakdown_->delivery(i));
+  }
+  b.slowest_tick_ns = breakdown_->slowest_total_ns();
+  b.slowest_read_ns = breakdown_->slowest_phase_ns(rt::TickBreakdown::kRead);
+  b.slowest_compute_ns = breakdown_->slowest_phase_ns(rt::TickBreakdown::kCompute);
+  b.slowest_write_ns = breakdown_->slowest_phase_ns(rt::TickBreakdown::kWrite);
+  (void)breakdown_writer_->write(b);
+}
+
 void Node::watch_exec(const Histogram& exec, const std::atomic<std::uint64_t>& over_budget) {
   std::lock_guard lock(mutex_);
   exec_ = &exec;
@@ -205,6 +247,7 @@ void Node::publish_status() {
   st.n_endpoints = n;
   copy_bounded(st.detail, detail_);
   (void)status_writer_.write(st);
+  publish_breakdown();
 }
 
 void Node::stop_status() {

@@ -7,11 +7,13 @@
 // own loop) -> finish (final status, acknowledged, then exit).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,6 +24,7 @@
 #include "common/histogram.hpp"
 #include "common/dds/qos.hpp"
 #include "common/rt_loop.hpp"
+#include "common/tick_breakdown.hpp"
 #include "common/dds/topics.hpp"
 
 namespace CLI {
@@ -104,6 +107,12 @@ class Node {
   void watch(const dds::WriterBase& w, const EndpointStats& s);
   void watch(const dds::ReaderBase& r, const EndpointStats& s);
   void watch_loop(const rt::PeriodicLoop& loop);
+  // With watch_loop: the loop's per-tick breakdown, published on the
+  // LoopBreakdown topic with each ServiceStatus; `delivery_topics` name the
+  // breakdown's delivery histograms ("" when unused). Not real-time: creates
+  // the topic's writer.
+  void watch_breakdown(const rt::TickBreakdown& breakdown,
+                       const std::array<std::string, rt::TickBreakdown::kDeliveryTopics>& delivery_topics);
   // For an event-driven service (numsub): its per-step execution time and
   // the steps that exceeded their budget, reported as the loop's exec time
   // and overruns.
@@ -162,6 +171,7 @@ class Node {
 
  private:
   void publish_status();
+  void publish_breakdown();  // with the mutex held
   // Publishes the Events the real-time side only counted (status thread).
   void report_deferred();
 
@@ -179,6 +189,10 @@ class Node {
   };
   std::vector<Watched> watched_;
   const rt::PeriodicLoop* loop_ = nullptr;
+  const rt::TickBreakdown* breakdown_ = nullptr;
+  std::array<std::string, rt::TickBreakdown::kDeliveryTopics> delivery_topics_;
+  std::optional<dds::Topic<marths_LoopBreakdown>> breakdown_topic_;
+  std::optional<dds::Writer<marths_LoopBreakdown>> breakdown_writer_;
   const Histogram* exec_ = nullptr;
   const std::atomic<std::uint64_t>* over_budget_ = nullptr;
   std::atomic<marths_ServiceState> state_{marths_SERVICE_STARTING};

@@ -17,6 +17,7 @@ MARTHS_TOPIC_TRAITS(Restoring)
 MARTHS_TOPIC_TRAITS(ActuatorCommand)
 MARTHS_TOPIC_TRAITS(DaqSample)
 MARTHS_TOPIC_TRAITS(ServiceStatus)
+MARTHS_TOPIC_TRAITS(LoopBreakdown)
 MARTHS_TOPIC_TRAITS(TestControl)
 MARTHS_TOPIC_TRAITS(TestState)
 MARTHS_TOPIC_TRAITS(Event)
@@ -34,6 +35,7 @@ inline constexpr const char* kRestoring = "marths_Restoring";
 inline constexpr const char* kActuatorCommand = "marths_ActuatorCommand";
 inline constexpr const char* kDaqSample = "marths_DaqSample";
 inline constexpr const char* kServiceStatus = "marths_ServiceStatus";
+inline constexpr const char* kLoopBreakdown = "marths_LoopBreakdown";
 inline constexpr const char* kTestControl = "marths_TestControl";
 inline constexpr const char* kTestState = "marths_TestState";
 inline constexpr const char* kEvent = "marths_Event";

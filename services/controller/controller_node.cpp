@@ -248,10 +248,14 @@ class Controller {
       }
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
+      node_.watch_breakdown(breakdown_, {"DaqSample", "Target"});
       loop.run([this](std::uint64_t cycle) noexcept {
+        breakdown_.begin(monotonic_ns());
         if ((cycle & 255) == 255) poll_commands();
         if ((cycle & 63) == 63) check_liveliness();
-        return tick(false);
+        const bool go_on = tick(false);
+        breakdown_.end();
+        return go_on;
       });
       node_.log(fmt::format("realtime loop: {} cycles, {} overruns, wake-up late p99 {:.1f} us max {:.1f} us",
                             loop.cycles(), loop.overruns(),
@@ -264,29 +268,45 @@ class Controller {
  private:
   // One control tick, read -> update -> write; false when the loop must stop
   // (stop_ says why). Real-time safe when blocking is false.
+  // Each part's time goes to the tick's breakdown (read: the DDS takes and
+  // the waits for a sample; compute; write: the DDS writes).
   bool tick(bool blocking) noexcept {
+    using B = rt::TickBreakdown;
     poll_param();
-    switch (read_daq(loop_.state().tick - 1, blocking)) {
+    breakdown_.lap(B::kCompute, monotonic_ns());
+    const Daq daq = read_daq(loop_.state().tick - 1, blocking);
+    breakdown_.lap(B::kRead, monotonic_ns());
+    switch (daq) {
       case Daq::ok: break;
       case Daq::none: return true;  // no scan yet: nothing to measure, command nothing
       case Daq::lost: return false;  // no plant: nothing can be moved any more
     }
     TickOutputs out;
     Status st = loop_.read(daq_, out);
+    breakdown_.lap(B::kCompute, monotonic_ns());
     if (out.restoring) {
       send_restoring(out);
       node_.set_progress(loop_.state().k + 1, loop_.state().n_steps + 1);
+      breakdown_.lap(B::kWrite, monotonic_ns());
     }
     if (st == Status::next) {
       drain_targets();
+      breakdown_.lap(B::kRead, monotonic_ns());
       st = loop_.update(out);
+      breakdown_.lap(B::kCompute, monotonic_ns());
       if (st == Status::need_target) {
         const Stop why = wait_target(loop_.state().k + 1);
+        breakdown_.lap(B::kRead, monotonic_ns());
         st = why == Stop::none ? loop_.update_waited(out) : loop_.halt(why);
+        breakdown_.lap(B::kCompute, monotonic_ns());
       }
     }
-    if (out.command) write_command(out);
+    if (out.command) {
+      write_command(out);
+      breakdown_.lap(B::kWrite, monotonic_ns());
+    }
     after_tick();
+    breakdown_.lap(B::kCompute, monotonic_ns());
     return st != Status::at_rest;
   }
 
@@ -508,7 +528,9 @@ class Controller {
     const std::int64_t start = blocking ? monotonic_ns() : 0;
     for (;;) {
       marths_DaqSample s;
-      while (daq_reader_.take(s)) {
+      dds_sample_info_t info;
+      while (daq_reader_.take(s, &info)) {
+        breakdown_.delivered(0, info.source_timestamp, wall_ns());
         if (s.site != t_.site) continue;
         daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
         const DaqScan scan = to_scan(s);
@@ -544,7 +566,9 @@ class Controller {
 
   void drain_targets() noexcept {
     marths_Target s;
-    while (target_reader_.take(s)) {
+    dds_sample_info_t info;
+    while (target_reader_.take(s, &info)) {
+      breakdown_.delivered(1, info.source_timestamp, wall_ns());
       if (s.site != t_.site) continue;
       target_stats_.samples.fetch_add(1, std::memory_order_relaxed);
       const bool had_target = loop_.state().have_target;
@@ -818,6 +842,7 @@ class Controller {
   dds::Reader<marths_ParameterRequest> request_reader_;
   dds::WaitSet target_ws_, daq_ws_;
   EndpointStats command_stats_, restoring_stats_, target_stats_, daq_stats_;
+  rt::TickBreakdown breakdown_;  // the loop's thread writes, the status thread reads
 
   std::int64_t timeout_ns_ = 0;
   std::array<std::int64_t, LoopState::kRing> ring_send_ns_{};  // Target.send_time_ns per step

@@ -148,11 +148,13 @@ int run(const RunOptions& options) {
   dds::Topic<marths_Target> target_topic(pp, topic::kTarget);
   dds::Topic<marths_Restoring> restoring_topic(pp, topic::kRestoring);
   dds::Topic<marths_ServiceStatus> status_topic(pp, topic::kServiceStatus);
+  dds::Topic<marths_LoopBreakdown> breakdown_topic(pp, topic::kLoopBreakdown);
   dds::Topic<marths_TestControl> control_topic(pp, topic::kTestControl);
   dds::Topic<marths_Event> event_topic(pp, topic::kEvent);
   dds::Reader<marths_Target> target_reader(pp, target_topic, qos::record(t.name));
   dds::Reader<marths_Restoring> restoring_reader(pp, restoring_topic, qos::record(t.name));
   dds::Reader<marths_ServiceStatus> status_reader(pp, status_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
+  dds::Reader<marths_LoopBreakdown> breakdown_reader(pp, breakdown_topic, qos::status(t.name, 2.0 * t.qos.lease_s));
   dds::Reader<marths_Event> event_reader(pp, event_topic, qos::event(t.name));
   dds::Writer<marths_TestControl> control_writer(pp, control_topic, qos::state(t.name));
 
@@ -251,6 +253,7 @@ int run(const RunOptions& options) {
 
   Record rec;
   std::map<std::string, marths_ServiceStatus> status;
+  std::map<std::string, marths_LoopBreakdown> breakdown;
   std::vector<marths_Event> events;
   auto drain = [&] {
     marths_Target tg;
@@ -262,6 +265,9 @@ int run(const RunOptions& options) {
       if (rs.site == t.site) rec.add_restoring(rs);
     marths_ServiceStatus st;
     while (status_reader.take(st)) status[st.service] = st;
+    marths_LoopBreakdown bd;
+    while (breakdown_reader.take(bd))
+      if (bd.site == t.site) breakdown[bd.service] = bd;
     marths_Event ev;
     while (event_reader.take(ev)) {
       events.push_back(ev);
@@ -553,6 +559,7 @@ int run(const RunOptions& options) {
     in.record_file = (o.out / "record.mat").string();
   }
   in.status = status;
+  in.breakdown = breakdown;
   in.events = events;
   write_timeseries(rec, o.out / "timeseries.csv");
   const Summary s = summarize(rec, in);

@@ -18,6 +18,26 @@ const char* kDof[6] = {"x", "y", "z", "rx", "ry", "rz"};
 
 double us(std::int64_t ns) { return static_cast<double>(ns) / 1e3; }
 
+formats::Json figures_json(const marths_PhaseFigures& f) {
+  return {{"count", f.count}, {"p50", us(f.p50_ns)}, {"p99", us(f.p99_ns)}, {"max", us(f.max_ns)}};
+}
+
+// Where the loop's ticks went, in us: each phase's p50/p99/max (to 1 us),
+// the delivery of each received topic, and the slowest tick's phases.
+formats::Json breakdown_json(const marths_LoopBreakdown& b) {
+  formats::Json delivery = formats::Json::object();
+  for (int i = 0; i < 2; ++i)
+    if (b.delivery_topic[i][0] != '\0') delivery[b.delivery_topic[i]] = figures_json(b.delivery[i]);
+  return {{"wake_late_us", figures_json(b.wake_late)},
+          {"read_us", figures_json(b.read)},
+          {"compute_us", figures_json(b.compute)},
+          {"write_us", figures_json(b.write)},
+          {"delivery_us", delivery},
+          {"slowest_tick_us",
+           {{"total", us(b.slowest_tick_ns)}, {"read", us(b.slowest_read_ns)}, {"compute", us(b.slowest_compute_ns)},
+            {"write", us(b.slowest_write_ns)}}}};
+}
+
 // How much the controller slowed the test for late Targets: its slow_down
 // Events end in their running totals, "[events=N stretch_s=X stopped_s=Y
 // min_rate=Z clips=C]"; the one with the most events is the last.
@@ -278,6 +298,7 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
                        {"max", us(l.period_max_ns)}}},
                      {"exec_us", {{"p50", us(l.exec_p50_ns)}, {"p99", us(l.exec_p99_ns)}, {"max", us(l.exec_max_ns)}}},
                      {"wake_late_us", {{"p99", us(l.wake_late_p99_ns)}, {"max", us(l.wake_late_max_ns)}}}};
+    if (const auto b = in.breakdown.find(name); b != in.breakdown.end()) r.loops[name]["breakdown"] = breakdown_json(b->second);
   }
   r.services = Json::object();
   for (const auto& [name, code] : in.exit_codes) {
@@ -356,6 +377,16 @@ void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) 
       line += c.published ? fmt::format(" {} {}/{}", topic, c.recorded, *c.published) : fmt::format(" {} {}", topic, c.recorded);
     }
     out << fmt::format("  record {} (recorded/published):{}\n", in.record_file, line.empty() ? " no recorder status" : line);
+  }
+  for (const auto& [name, b] : in.breakdown) {
+    auto f = [](const marths_PhaseFigures& p) {
+      return fmt::format("{:.0f}/{:.0f}/{:.0f}", us(p.p50_ns), us(p.p99_ns), us(p.max_ns));
+    };
+    std::string delivery;
+    for (int i = 0; i < 2; ++i)
+      if (b.delivery_topic[i][0] != '\0') delivery += fmt::format(", {} delivery {}", b.delivery_topic[i], f(b.delivery[i]));
+    out << fmt::format("  loop {} tick p50/p99/max us: wake-up late {}, read {}, compute {}, write {}{}\n", name,
+                       f(b.wake_late), f(b.read), f(b.compute), f(b.write), delivery);
   }
   out << std::flush;
 }

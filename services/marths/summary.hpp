@@ -48,6 +48,7 @@ struct SummaryInput {
   std::string failure;
   std::map<std::string, int> exit_codes;
   std::map<std::string, marths_ServiceStatus> status;
+  std::map<std::string, marths_LoopBreakdown> breakdown;  // the loops' last LoopBreakdown, by service
   std::vector<marths_Event> events;
   std::string record_file;  // empty: run without the recorder
 };

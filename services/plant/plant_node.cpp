@@ -121,6 +121,7 @@ class PlantNode {
       // A member: the status thread reads the loop's figures until report().
       loop_.emplace(period, period / 2);
       node_.watch_loop(*loop_);
+      node_.watch_breakdown(breakdown_, {"ActuatorCommand", ""});
       last_command_ns_ = monotonic_ns();
       if (!no_scan_) loop_->run([this](std::uint64_t cycle) noexcept { return tick_realtime(cycle); });
     }
@@ -155,17 +156,26 @@ class PlantNode {
     }
   }
 
+  // The tick's breakdown: read (taking the commands), compute (the
+  // hardware's write and scan: the emulator's physics), write (DaqSample).
   bool tick_realtime(std::uint64_t cycle) noexcept {
+    using B = rt::TickBreakdown;
+    breakdown_.begin(monotonic_ns());
     bool fresh = false;
-    while (command_reader_.take(cmd_)) {
+    dds_sample_info_t info;
+    while (command_reader_.take(cmd_, &info)) {
+      breakdown_.delivered(0, info.source_timestamp, wall_ns());
       if (cmd_.site != t_.site) continue;
       fresh = true;
       note_command(cmd_);
     }
-    if (fresh) last_command_ns_ = monotonic_ns();
+    const std::int64_t read_ns = monotonic_ns();
+    breakdown_.lap(B::kRead, read_ns);
+    if (fresh) last_command_ns_ = read_ns;
     else if (applied_tick_ > 0) ++held_ticks_;
     write_held();
-    publish_scan();
+    publish_scan(&breakdown_);
+    breakdown_.end();
     if (no_scan_) return false;
     if ((cycle & 63) == 63 && (finished() || ramp_finished())) return false;
     if ((cycle & 63) == 31) check_controller();
@@ -270,8 +280,11 @@ class PlantNode {
 
   bool ramp_finished() const noexcept { return hw_->faulted() && hw_->at_rest(); }
 
-  void publish_scan() noexcept {
-    if (hw_->read(scan_) != HardwareResult::ok) {
+  // With a breakdown: the hardware's part is compute, the DDS write write.
+  void publish_scan(rt::TickBreakdown* breakdown = nullptr) noexcept {
+    const HardwareResult scanned = hw_->read(scan_);
+    if (breakdown) breakdown->lap(rt::TickBreakdown::kCompute, monotonic_ns());
+    if (scanned != HardwareResult::ok) {
       no_scan_ = true;  // nothing measured: nothing published
       return;
     }
@@ -286,6 +299,7 @@ class PlantNode {
     daq_.send_time_ns = wall_ns();
     if (daq_writer_.write(daq_)) daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
     node_.set_progress(applied_tick_, 0);
+    if (breakdown) breakdown->lap(rt::TickBreakdown::kWrite, monotonic_ns());
   }
 
   bool finished() noexcept {
@@ -344,6 +358,7 @@ class PlantNode {
   bool lost_ = false, no_scan_ = false;
   std::mutex hw_report_mutex_;
   std::optional<rt::PeriodicLoop> loop_;
+  rt::TickBreakdown breakdown_;  // the loop's thread writes, the status thread reads
 };
 
 }  // namespace

@@ -122,6 +122,31 @@ TEST(EndToEnd, RealtimeShortRunCompletes) {
   EXPECT_EQ(number(s, "steps_planned"), 3 * 1024 + 1);
   const nlohmann::json j = nlohmann::json::parse(s);
   EXPECT_TRUE(j["loops"]["controller"].contains("cycles")) << s;
+  // Where the ticks went: every tick of each loop filed in each phase, the
+  // received samples' delivery, figures in order (values not asserted).
+  for (const char* loop : {"controller", "plant"}) {
+    SCOPED_TRACE(loop);
+    ASSERT_TRUE(j["loops"][loop].contains("breakdown")) << s;
+    const auto& b = j["loops"][loop]["breakdown"];
+    const auto cycles = j["loops"][loop]["cycles"].get<std::uint64_t>();
+    EXPECT_GT(cycles, 0u);
+    for (const char* phase : {"read_us", "compute_us", "write_us", "wake_late_us"}) {
+      SCOPED_TRACE(phase);
+      const auto n = b[phase]["count"].get<std::uint64_t>();
+      EXPECT_LE(n, cycles + 1);
+      EXPECT_GE(n + 1, cycles);
+      EXPECT_LE(b[phase]["p50"].get<double>(), b[phase]["p99"].get<double>());
+      EXPECT_LE(b[phase]["p99"].get<double>(), b[phase]["max"].get<double>() + 1.0);
+    }
+    const char* received = std::string(loop) == "controller" ? "DaqSample" : "ActuatorCommand";
+    ASSERT_TRUE(b["delivery_us"].contains(received)) << b.dump();
+    EXPECT_GT(b["delivery_us"][received]["count"].get<std::uint64_t>(), cycles / 2);
+    const auto& slow = b["slowest_tick_us"];
+    EXPECT_LE(slow["read"].get<double>() + slow["compute"].get<double>() + slow["write"].get<double>(),
+              slow["total"].get<double>() + 1e-3);
+  }
+  EXPECT_TRUE(j["loops"]["controller"]["breakdown"]["delivery_us"].contains("Target"));
+  EXPECT_NE(r.output.find("loop controller tick p50/p99/max us: wake-up late "), std::string::npos) << r.output;
   std::filesystem::remove_all(out);
 }
 

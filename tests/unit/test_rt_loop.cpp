@@ -1,8 +1,10 @@
 #include "common/rt_loop.hpp"
+#include "common/tick_breakdown.hpp"
 
 #include <gtest/gtest.h>
 
 #include <thread>
+#include <utility>
 
 namespace marths {
 namespace {
@@ -68,6 +70,84 @@ TEST(PeriodicLoop, OverrunsAreCountedAndSkippedNotBurst) {
 TEST(PeriodicLoop, RejectsBadPeriodAndPhase) {
   EXPECT_THROW(rt::PeriodicLoop(0), std::invalid_argument);
   EXPECT_THROW(rt::PeriodicLoop(1000, 1000), std::invalid_argument);
+}
+
+// The breakdown's bookkeeping on a made-up clock: tick i reads for
+// (2 + 1) us in two parts, computes for (7 + 8 + i % 10) us in two parts,
+// writes for 1 us; what follows the last lap is no phase's.
+TEST(TickBreakdown, SumsEachPhaseOverItsPartsPerTick) {
+  using B = rt::TickBreakdown;
+  static_assert(noexcept(std::declval<B&>().begin(0)) && noexcept(std::declval<B&>().lap(B::kRead, 0)) &&
+                noexcept(std::declval<B&>().end()) && noexcept(std::declval<B&>().delivered(0, 0, 0)));
+  B b;
+  EXPECT_EQ(b.slowest_total_ns(), 0);
+  std::int64_t t = 1'000'000;
+  for (int i = 0; i < 100; ++i) {
+    b.begin(t);
+    b.lap(B::kRead, t += 2'000);
+    b.lap(B::kCompute, t += 7'000);
+    b.lap(B::kRead, t += 1'000);
+    b.lap(B::kCompute, t += 8'000 + (i % 10) * 1'000);
+    b.lap(B::kWrite, t += 1'000);
+    b.end();
+    t += 200'000;  // asleep until the next period
+  }
+  for (const B::Phase p : {B::kRead, B::kCompute, B::kWrite}) EXPECT_EQ(b.phase(p).count(), 100u);
+  EXPECT_EQ(b.phase(B::kRead).min(), 3'000);
+  EXPECT_EQ(b.phase(B::kRead).max(), 3'000);
+  EXPECT_EQ(b.phase(B::kWrite).max(), 1'000);
+  EXPECT_EQ(b.phase(B::kCompute).min(), 15'000);
+  EXPECT_EQ(b.phase(B::kCompute).max(), 24'000);
+  EXPECT_EQ(b.phase(B::kCompute).quantile(0.5), 20'000);  // 15..24 us, ten ticks each: to one bucket
+  EXPECT_EQ(b.phase(B::kCompute).quantile(0.99), 24'000);
+  // The slowest tick: the first with i % 10 == 9.
+  EXPECT_EQ(b.slowest_total_ns(), 28'000);
+  EXPECT_EQ(b.slowest_phase_ns(B::kRead), 3'000);
+  EXPECT_EQ(b.slowest_phase_ns(B::kCompute), 24'000);
+  EXPECT_EQ(b.slowest_phase_ns(B::kWrite), 1'000);
+  // A tick that only reads: the other phases count a zero.
+  b.begin(t);
+  b.lap(B::kRead, t + 500'000);
+  b.end();
+  EXPECT_EQ(b.phase(B::kWrite).count(), 101u);
+  EXPECT_EQ(b.phase(B::kWrite).min(), 0);
+  EXPECT_EQ(b.phase(B::kRead).max(), 500'000);
+  EXPECT_EQ(b.slowest_total_ns(), 500'000);
+  EXPECT_EQ(b.slowest_phase_ns(B::kCompute), 0);
+}
+
+TEST(TickBreakdown, DeliveryPerTopicFromTheSourceTimestamp) {
+  rt::TickBreakdown b;
+  const std::int64_t wall = 1'700'000'000'000'000'000;
+  for (int i = 0; i < 50; ++i) b.delivered(0, wall + i * 244'000, wall + i * 244'000 + 40'000 + i * 1'000);
+  b.delivered(1, wall, wall + 3'000'000);
+  b.delivered(1, 0, wall);   // no source timestamp: not a delivery time
+  b.delivered(2, wall, wall + 1);  // not a timed topic
+  b.delivered(-1, wall, wall + 1);
+  EXPECT_EQ(b.delivery(0).count(), 50u);
+  EXPECT_EQ(b.delivery(0).min(), 40'000);
+  EXPECT_EQ(b.delivery(0).max(), 89'000);
+  EXPECT_EQ(b.delivery(0).quantile(0.5), 65'000);
+  EXPECT_EQ(b.delivery(1).count(), 1u);
+  EXPECT_EQ(b.delivery(1).max(), 3'000'000);
+}
+
+// In a real loop: every tick is filed once, whatever the body's branch.
+TEST(TickBreakdown, EveryTickOfAPeriodicLoopIsFiled) {
+  using B = rt::TickBreakdown;
+  B b;
+  rt::PeriodicLoop loop(1'000'000);
+  loop.run([&](std::uint64_t cycle) noexcept {
+    b.begin(monotonic_ns());
+    b.lap(B::kRead, monotonic_ns());
+    if (cycle % 2 == 0) b.lap(B::kWrite, monotonic_ns());
+    b.end();
+    return cycle + 1 < 20;
+  });
+  EXPECT_EQ(loop.cycles(), 20u);
+  for (const B::Phase p : {B::kRead, B::kCompute, B::kWrite}) EXPECT_EQ(b.phase(p).count(), 20u);
+  EXPECT_EQ(b.phase(B::kCompute).max(), 0);  // never lapped
+  EXPECT_GE(b.slowest_total_ns(), b.slowest_phase_ns(B::kRead));
 }
 
 TEST(ThreadOptions, RefusalsAreWarningsNotErrors) {
