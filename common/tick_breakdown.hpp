@@ -45,6 +45,7 @@ class TickBreakdown {
   // Files the tick: each phase's sum, and the tick if it is the slowest yet.
   // Time after the last lap() belongs to no phase (it is in the loop's exec).
   void end() noexcept {
+    filed_ = true;
     for (int p = 0; p < kPhases; ++p) phase_[static_cast<std::size_t>(p)].add(sum_[static_cast<std::size_t>(p)]);
     const std::int64_t total = mark_ns_ - start_ns_;
     if (total > slowest_total_.load(std::memory_order_relaxed)) {
@@ -57,9 +58,12 @@ class TickBreakdown {
   // A sample of received topic `topic` (0 or 1, the service's own order)
   // sent at `source_ns` (its DDS source timestamp, CLOCK_REALTIME) was taken
   // at `taken_ns` (CLOCK_REALTIME). Comparable across hosts only with
-  // synchronised clocks, as every one-way latency.
+  // synchronised clocks, as every one-way latency. Counted from the second
+  // tick on: the first takes what queued up before the loop started (the
+  // peer's samples while this service was still starting), which says
+  // nothing about the delivery.
   void delivered(int topic, std::int64_t source_ns, std::int64_t taken_ns) noexcept {
-    if (topic < 0 || topic >= kDeliveryTopics || source_ns <= 0) return;
+    if (!filed_ || topic < 0 || topic >= kDeliveryTopics || source_ns <= 0) return;
     delivery_[static_cast<std::size_t>(topic)].add(taken_ns - source_ns);
   }
 
@@ -73,6 +77,7 @@ class TickBreakdown {
 
  private:
   std::int64_t start_ns_ = 0, mark_ns_ = 0;
+  bool filed_ = false;  // a tick has ended
   std::array<std::int64_t, kPhases> sum_{};
   std::array<Histogram, kPhases> phase_;
   std::array<Histogram, kDeliveryTopics> delivery_;

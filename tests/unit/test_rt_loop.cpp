@@ -119,6 +119,11 @@ TEST(TickBreakdown, SumsEachPhaseOverItsPartsPerTick) {
 TEST(TickBreakdown, DeliveryPerTopicFromTheSourceTimestamp) {
   rt::TickBreakdown b;
   const std::int64_t wall = 1'700'000'000'000'000'000;
+  // The first tick's takes (what queued up before the loop) are not counted.
+  b.begin(0);
+  b.delivered(0, wall - 900'000'000, wall);
+  b.end();
+  EXPECT_EQ(b.delivery(0).count(), 0u);
   for (int i = 0; i < 50; ++i) b.delivered(0, wall + i * 244'000, wall + i * 244'000 + 40'000 + i * 1'000);
   b.delivered(1, wall, wall + 3'000'000);
   b.delivered(1, 0, wall);   // no source timestamp: not a delivery time
