@@ -198,6 +198,9 @@ class Controller {
     node_.set_status_hook([this] { on_status(); });
     node_.start_status();
     publish_state(marths_PHASE_IDLE, "waiting for peers");
+    // The breakdown's writer before the start: its discovery is not traffic
+    // during the test's first ticks. Published once the loop is watched.
+    if (node_.mode() == Mode::realtime) node_.watch_breakdown(breakdown_, {"DaqSample", "Target"});
     if (!node_.wait_for_start({&command_writer_, &restoring_writer_}, {&target_reader_, &daq_reader_})) {
       apply(node_.abort_requested() ? Input::abort : Input::peer_lost);
       publish_state(marths_PHASE_ABORTED, "did not start");
@@ -248,7 +251,6 @@ class Controller {
       }
       rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
-      node_.watch_breakdown(breakdown_, {"DaqSample", "Target"});
       loop.run([this](std::uint64_t cycle) noexcept {
         breakdown_.begin(monotonic_ns());
         if ((cycle & 255) == 255) poll_commands();

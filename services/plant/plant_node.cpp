@@ -100,6 +100,9 @@ class PlantNode {
       node_.finish(marths_SERVICE_FAILED, {});
       return 2;
     }
+    // The breakdown's writer before the start: its discovery is not traffic
+    // during the test's first ticks. Published once the loop is watched.
+    if (node_.mode() == Mode::realtime) node_.watch_breakdown(breakdown_, {"ActuatorCommand", ""});
     if (!node_.wait_for_start({&daq_writer_}, {&command_reader_})) {
       node_.finish(marths_SERVICE_FAILED, {});
       return 2;
@@ -121,7 +124,6 @@ class PlantNode {
       // A member: the status thread reads the loop's figures until report().
       loop_.emplace(period, period / 2);
       node_.watch_loop(*loop_);
-      node_.watch_breakdown(breakdown_, {"ActuatorCommand", ""});
       last_command_ns_ = monotonic_ns();
       if (!no_scan_) loop_->run([this](std::uint64_t cycle) noexcept { return tick_realtime(cycle); });
     }
