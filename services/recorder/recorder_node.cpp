@@ -13,10 +13,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -131,6 +133,35 @@ TopicTable<marths_Parameter> parameter_table(Table& t) {
       .field("send_time_ns", &S::send_time_ns);
 }
 
+// The loops' per-tick breakdown: each phase's count and p50/p99/max, the
+// delivery of each received topic (delivery_topic: 2 NUL-padded names of
+// 32 bytes), the slowest tick's phases.
+TopicTable<marths_LoopBreakdown> breakdown_table(Table& t) {
+  using S = marths_LoopBreakdown;
+  using F = marths_PhaseFigures;
+  TopicTable<S> tt(t);
+  tt.field("service", &S::service).field("site", &S::site).field("test_hash", &S::test_hash)
+      .field("send_time_ns", &S::send_time_ns).field("period_ns", &S::period_ns).field("cycles", &S::cycles)
+      .field("overruns", &S::overruns);
+  const std::pair<const char*, F S::*> phases[] = {
+      {"wake_late", &S::wake_late}, {"read", &S::read}, {"compute", &S::compute}, {"write", &S::write}};
+  for (const auto& [name, m] : phases) {
+    tt.field(fmt::format("{}_count", name), m, &F::count).field(fmt::format("{}_p50_ns", name), m, &F::p50_ns)
+        .field(fmt::format("{}_p99_ns", name), m, &F::p99_ns).field(fmt::format("{}_max_ns", name), m, &F::max_ns);
+  }
+  constexpr std::size_t kName = sizeof(S{}.delivery_topic[0]);
+  tt.column("delivery_topic", ColumnType::u8, 2 * kName, [](Table& tb, int c, const S& s) {
+    std::uint8_t bytes[2 * kName] = {};
+    for (std::size_t k = 0; k < 2; ++k) std::memcpy(bytes + kName * k, s.delivery_topic[k], strnlen(s.delivery_topic[k], kName - 1));
+    tb.put(c, bytes);
+  });
+  tt.each("delivery_count", &S::delivery, &F::count).each("delivery_p50_ns", &S::delivery, &F::p50_ns)
+      .each("delivery_p99_ns", &S::delivery, &F::p99_ns).each("delivery_max_ns", &S::delivery, &F::max_ns)
+      .field("slowest_tick_ns", &S::slowest_tick_ns).field("slowest_read_ns", &S::slowest_read_ns)
+      .field("slowest_compute_ns", &S::slowest_compute_ns).field("slowest_write_ns", &S::slowest_write_ns);
+  return tt;
+}
+
 // A topic as the recorder keeps it: its reader, its table, its counters.
 template <typename S>
 class Channel {
@@ -210,6 +241,8 @@ int run(int argc, char** argv) {
   marths::dds::Reader<marths_Event> event_r(pp, event_topic, q);
   marths::dds::Topic<marths_Parameter> parameter_topic(pp, marths::topic::kParameter);
   marths::dds::Reader<marths_Parameter> parameter_r(pp, parameter_topic, q);
+  marths::dds::Topic<marths_LoopBreakdown> breakdown_topic(pp, marths::topic::kLoopBreakdown);
+  marths::dds::Reader<marths_LoopBreakdown> breakdown_r(pp, breakdown_topic, q);
 
   std::filesystem::create_directories(out);
   marths::recorder::RecordFile file(out / file_name, test.name);
@@ -227,6 +260,8 @@ int run(int argc, char** argv) {
   // Not one of the endpoints reported in ServiceStatus (it has room for the seven above).
   marths::EndpointStats parameter_stats;
   Channel<marths_Parameter> parameter{parameter_r, parameter_table(file.table("Parameter")), parameter_stats};
+  marths::EndpointStats breakdown_stats;
+  Channel<marths_LoopBreakdown> breakdown{breakdown_r, breakdown_table(file.table("LoopBreakdown")), breakdown_stats};
   file.flush();
 
   const marths::dds::ReaderBase* readers[7] = {&target_r, &restoring_r, &command_r, &daq_r,
@@ -237,6 +272,8 @@ int run(int argc, char** argv) {
     ws.attach(*readers[i]);
   }
   ws.attach(parameter_r);
+  // LoopBreakdown is not attached (the wait set holds 8): it comes with each
+  // ServiceStatus, whose arrival wakes the loop, and is drained every round.
   node.set_progress_unit("Restoring samples recorded");
   node.start_status(0.2);
 
@@ -271,6 +308,7 @@ int run(int argc, char** argv) {
     state.drain(kRound);
     event.drain(kRound);
     parameter.drain(kRound);
+    breakdown.drain(kRound);
     node.set_progress(stats[1].samples.load(), 0);
     return n;
   };

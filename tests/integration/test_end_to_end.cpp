@@ -147,6 +147,12 @@ TEST(EndToEnd, RealtimeShortRunCompletes) {
   }
   EXPECT_TRUE(j["loops"]["controller"]["breakdown"]["delivery_us"].contains("Target"));
   EXPECT_NE(r.output.find("loop controller tick p50/p99/max us: wake-up late "), std::string::npos) << r.output;
+  // The same in record.mat (LoopBreakdown), where Debian's python3-h5py is there.
+  if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") == 0) {
+    const std::string check = "/usr/bin/python3 " + std::string(MARTHS_SOURCE_DIR) +
+                              "/tests/integration/check_breakdown.py " + out.string();
+    EXPECT_EQ(std::system(check.c_str()), 0);
+  }
   std::filesystem::remove_all(out);
 }
 
