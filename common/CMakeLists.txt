@@ -29,7 +29,7 @@ marths_warnings(marths_core)
 
 # Excitation signals (multisine, chirp, noise) with FFTW: the excite service
 # plays them, `marths sysid` estimates against them.
-add_library(marths_excitation excitation.cpp)
+add_library(marths_excitation excitation.cpp calibration_pattern.cpp)
 target_include_directories(marths_excitation PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_excitation PUBLIC marths_core PkgConfig::FFTW3)
 marths_warnings(marths_excitation)

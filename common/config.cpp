@@ -148,6 +148,7 @@ std::uint64_t content_hash(const YAML::Node& root, const TestDefinition& t) {
   add(t.plant.lbcb.pins);
   add(t.controller.calibration);
   add(t.controller.model);
+  add(t.instrument.log);
   add(t.structure.mass_file);
   add(t.structure.stiffness_file);
   add(t.structure.damping_file);
@@ -408,6 +409,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     return m;
   }();
   const bool lbcb = model == "lbcb";
+  bool reference_given = false;  // plant.reference.enabled written (else: on with a calibration pass)
   {
     Fields f = top.sub("controller");
     // none: x_cmd = x_target; feedforward: the inverse model of
@@ -607,6 +609,30 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
       t.plant.uncertainty_stiffness_std = u.number("stiffness_std", 0.0, "stiffness", 0.0, 1e12);
       u.finish();
     }
+    if (f.has("reference") && (t.plant.backend != "emulator" || !lbcb)) {
+      f.fail(f.field("reference"),
+             t.plant.backend != "emulator"
+                 ? "applies to the emulator: a real-time target has no true pose to publish (a rig's instrument log "
+                   "is published by marths-instrument)"
+                 : "applies to plant.model lbcb (the emulated box's platform pose)",
+             f.raw("reference"));
+    }
+    {
+      Fields r = f.sub("reference");
+      reference_given = r.has("enabled");
+      t.plant.reference.enabled = r.boolean("enabled", false);
+      t.plant.reference.instrument = r.text("instrument", "k600-emulated");
+      if (t.plant.reference.instrument.empty() || t.plant.reference.instrument.size() > 31) {
+        r.fail(r.field("instrument"), "must be 1 to 31 characters", r.raw("instrument"));
+      }
+      t.plant.reference.rate_hz = r.number("rate", 100.0, "frequency", 0.0, t.control_rate_hz);
+      if (!(t.plant.reference.rate_hz > 0.0)) r.fail(r.field("rate"), "must be > 0", r.raw("rate"));
+      t.plant.reference.translation_accuracy =
+          r.number("translation_accuracy", 0.02e-3, "length", 0.0, 0.01);
+      t.plant.reference.rotation_accuracy = r.number("rotation_accuracy", 0.02e-3 / 0.15, "angle", 0.0, 0.1);
+      t.plant.reference.seed = static_cast<std::uint64_t>(r.integer("seed", 7, 0, (1LL << 62)));
+      r.finish();
+    }
     f.finish();
   }
   {
@@ -639,6 +665,40 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.sysid.seed = static_cast<std::uint64_t>(f.integer("seed", 1, 0, (1LL << 62)));
     t.sysid.segment_s = f.number("segment", 2.0, "time", 0.0, 1e4, true);
     t.sysid.order = static_cast<int>(f.integer("order", 4, 1, 20));
+    f.finish();
+  }
+  {
+    // marths calibrate (services/marths/calibrate_cmd.cpp): the pattern marths-excite publishes.
+    Fields f = top.sub("calibration");
+    t.calibration.pass = f.text("pass", "none", {"none", "fit", "validation"});
+    t.calibration.fit_poses = static_cast<int>(f.integer("fit_poses", 60, 1, 100000));
+    t.calibration.validation_poses = static_cast<int>(f.integer("validation_poses", 30, 1, 100000));
+    t.calibration.seed = static_cast<std::uint64_t>(f.integer("seed", 11, 0, (1LL << 62)));
+    t.calibration.ramp_s = f.number("ramp", 0.5, "time", 0.0, 3600.0, true);
+    t.calibration.settle_s = f.number("settle", 1.5, "time", 0.0, 3600.0);
+    t.calibration.scans = static_cast<int>(f.integer("scans", 8, 1, 100000));
+    if (t.calibration.settle_s * t.control_rate_hz < t.calibration.scans + 2) {
+      f.fail(f.field("settle"),
+             fmt::format("{:g} s holds {:.0f} control ticks: too short for calibration.scans {} (and a margin of 2)",
+                         t.calibration.settle_s, t.calibration.settle_s * t.control_rate_hz, t.calibration.scans));
+    }
+    if (t.calibration.pass != "none" && t.plant.model != "lbcb") {
+      f.fail(f.field("pass"), fmt::format("calibration is for the lbcb geometry; plant.model is {}", t.plant.model));
+    }
+    f.finish();
+    // The emulated instrument is on for a calibration pass unless switched off.
+    if (t.calibration.pass != "none" && t.plant.backend == "emulator" && !reference_given) t.plant.reference.enabled = true;
+  }
+  {
+    Fields f = top.sub("instrument");
+    t.instrument.log = f.path("log", base, "an instrument's log, csv: time, x, y, z, rx, ry, rz", false);
+    t.instrument.id = f.text("id", "instrument");
+    if (t.instrument.id.empty() || t.instrument.id.size() > 31) {
+      f.fail(f.field("id"), "must be 1 to 31 characters", f.raw("id"));
+    }
+    t.instrument.time_offset_s = f.number("time_offset", 0.0, "time", -1e9, 1e9);
+    t.instrument.translation_accuracy = f.number("translation_accuracy", 0.02e-3, "length", 0.0, 0.01, true);
+    t.instrument.rotation_accuracy = f.number("rotation_accuracy", 0.02e-3 / 0.15, "angle", 0.0, 0.1, true);
     f.finish();
   }
   parse_numerical(top, t);

@@ -217,6 +217,20 @@ struct TestDefinition {
     bool uncertainty = false;
     std::uint64_t uncertainty_seed = 0;
     double uncertainty_stiffness_std = 0.0;  // N/m; 0: relative, 20 %
+    // plant.reference: the emulated LBCB's reference instrument (an emulated
+    // Krypton K600 optical CMM), publishing the platform's true pose within
+    // its accuracy (uniform +-) on ReferencePose at `rate_hz`. On with a
+    // calibration pass (calibration.pass) unless plant.reference.enabled is
+    // false; never with plant.model udp (a rig's instrument is
+    // marths-instrument).
+    struct Reference {
+      bool enabled = false;
+      std::string instrument = "k600-emulated";
+      double rate_hz = 100.0;
+      double translation_accuracy = 0.02e-3;          // m
+      double rotation_accuracy = 0.02e-3 / 0.15;      // rad: 0.02 mm over the platform's 0.15 m half size
+      std::uint64_t seed = 7;
+    } reference;
   } plant;
 
   struct Qos {
@@ -253,6 +267,36 @@ struct TestDefinition {
     double segment_s = 2.0;                   // Welch segment (Hann, 50 % overlap)
     int order = 4;                            // common denominator order per output
   } sysid;
+
+  // `marths calibrate` (section calibration, optional): the quasi-static
+  // pattern that marths-excite publishes as Target in place of the sysid
+  // excitation when `pass` is fit or validation. Each pose is ramped to
+  // (cosine, ramp_s) and held (settle_s, then the scan window); the fit
+  // averages `scans` DAQ scans at the end of each hold and takes the
+  // reference instrument's sample nearest to them.
+  struct Calibration {
+    std::string pass = "none";   // none | fit (validation poses, then fitting poses) | validation
+    int fit_poses = 60;
+    int validation_poses = 30;
+    std::uint64_t seed = 11;     // fitting poses; the validation poses use seed + 1
+    double ramp_s = 0.5;
+    double settle_s = 1.5;
+    int scans = 8;
+  } calibration;
+
+  // A rig's reference instrument (section instrument, optional): with `log`
+  // set, `marths run` starts marths-instrument, which publishes the
+  // instrument's log (csv: time, x, y, z, rx, ry, rz; services/instrument/)
+  // on ReferencePose as the test's time reaches each row's. time_offset is
+  // added to the log's times to put them on the test's clock (s since the
+  // start).
+  struct Instrument {
+    std::filesystem::path log;
+    std::string id = "instrument";
+    double time_offset_s = 0.0;
+    double translation_accuracy = 0.02e-3;      // m, as stated by the instrument's maker
+    double rotation_accuracy = 0.02e-3 / 0.15;  // rad
+  } instrument;
 
   // Where the Target comes from (section numerical, optional): numsub, from
   // the structure and ground_motion sections, or an OpenFresco client (an

@@ -83,7 +83,7 @@ marths_warnings(marths_controller_model)
 # file through common/formats.
 add_library(marths_calibrate marths/calibrate/calibration.cpp)
 target_include_directories(marths_calibrate PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(marths_calibrate PUBLIC marths_core marths_plant_model marths_lbcb yaml-cpp PRIVATE Ceres::ceres)
+target_link_libraries(marths_calibrate PUBLIC marths_core marths_excitation marths_lbcb yaml-cpp PRIVATE Ceres::ceres fmt::fmt)
 marths_warnings(marths_calibrate)
 
 add_executable(marths-controller controller/controller_node.cpp)
@@ -92,7 +92,7 @@ marths_warnings(marths-controller)
 
 # ---- recorder --------------------------------------------------------------
 # Every sample of a test into a MATLAB v7.3 (HDF5) file.
-add_library(marths_recorder_file recorder/recorder_file.cpp)
+add_library(marths_recorder_file recorder/recorder_file.cpp recorder/record_reader.cpp)
 target_include_directories(marths_recorder_file PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_recorder_file PUBLIC PkgConfig::HDF5_SERIAL PRIVATE fmt::fmt)
 marths_warnings(marths_recorder_file)
@@ -100,6 +100,15 @@ marths_warnings(marths_recorder_file)
 add_executable(marths-recorder recorder/recorder_node.cpp)
 target_link_libraries(marths-recorder PRIVATE marths_dds marths_recorder_file)
 marths_warnings(marths-recorder)
+
+# ---- instrument: a rig's reference instrument log on ReferencePose ---------
+add_library(marths_instrument_log instrument/instrument_log.cpp)
+target_include_directories(marths_instrument_log PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(marths_instrument_log PUBLIC marths_core PRIVATE fmt::fmt)
+marths_warnings(marths_instrument_log)
+add_executable(marths-instrument instrument/instrument_node.cpp)
+target_link_libraries(marths-instrument PRIVATE marths_dds marths_instrument_log)
+marths_warnings(marths-instrument)
 
 # ---- excite: the excitation in numsub's place, for marths sysid -------------
 add_executable(marths-excite excite/excite_node.cpp)
@@ -145,7 +154,7 @@ add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/s
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
   marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp marths/benchmark_eval.cpp)
 # numsub's model: the RTHS benchmark's reference response, offline (benchmark_eval.hpp).
-target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_plant_config marths_sysid
+target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_recorder_file marths_plant_config marths_sysid
   marths_design marths_controller_model marths_numsub_model PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   # `marths report` and `marths sysid` also look beside the binary; these are the source tree's copies.
@@ -153,6 +162,6 @@ target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}
   MARTHS_SYSID_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py")
 marths_warnings(marths)
 
-install(TARGETS marths marths-numsub marths-controller marths-plant marths-rig marths-recorder marths-excite marths-openfresco RUNTIME DESTINATION bin)
+install(TARGETS marths marths-numsub marths-controller marths-plant marths-rig marths-recorder marths-excite marths-instrument marths-openfresco RUNTIME DESTINATION bin)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/report.py ${PROJECT_SOURCE_DIR}/scripts/sysid_plots.py
   DESTINATION share/marths)

@@ -125,7 +125,7 @@ endif()
 
 # Quasi-static calibration of the emulated box against the paper's bounds.
 marths_test(test_calibration unit unit/test_calibration.cpp)
-target_link_libraries(test_calibration PRIVATE marths_calibrate)
+target_link_libraries(test_calibration PRIVATE marths_calibrate marths_plant_model)
 
 # Hosts files (marths run --hosts, marths deploy), parsing and DDS profiles.
 marths_test(test_hosts_file unit unit/test_hosts_file.cpp ${PROJECT_SOURCE_DIR}/services/marths/hosts.cpp)

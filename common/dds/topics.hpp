@@ -23,6 +23,7 @@ MARTHS_TOPIC_TRAITS(Event)
 MARTHS_TOPIC_TRAITS(Parameter)
 MARTHS_TOPIC_TRAITS(ParameterRequest)
 MARTHS_TOPIC_TRAITS(ParameterReply)
+MARTHS_TOPIC_TRAITS(ReferencePose)
 #undef MARTHS_TOPIC_TRAITS
 
 }  // namespace marths::dds
@@ -40,6 +41,7 @@ inline constexpr const char* kEvent = "marths_Event";
 inline constexpr const char* kParameter = "marths_Parameter";
 inline constexpr const char* kParameterRequest = "marths_ParameterRequest";
 inline constexpr const char* kParameterReply = "marths_ParameterReply";
+inline constexpr const char* kReferencePose = "marths_ReferencePose";
 }  // namespace marths::topic
 
 namespace marths {

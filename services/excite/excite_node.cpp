@@ -1,8 +1,10 @@
-// excite: the Target source of `marths sysid`. In place of the numerical
-// substructure it publishes the band-limited random excitation of the
-// test's sysid section, step by step: Target(k), wait for Restoring(k),
-// Target(k+1), as numsub does, so lockstep and realtime both work. The
-// measured response is not fed back: the command is open loop.
+// excite: the open-loop Target source of `marths sysid` and `marths
+// calibrate`. In place of the numerical substructure it publishes, step by
+// step, the band-limited random excitation of the test's sysid section, or
+// with calibration.pass fit or validation the quasi-static calibration
+// pattern (common/calibration_pattern.hpp): Target(k), wait for
+// Restoring(k), Target(k+1), as numsub does, so lockstep and realtime both
+// work. The measured response is not fed back: the command is open loop.
 #include <atomic>
 #include <cmath>
 
@@ -11,13 +13,32 @@
 
 #include "common/clock.hpp"
 #include "common/dds/node.hpp"
+#include "common/calibration_pattern.hpp"
 #include "common/excitation.hpp"
 
 namespace marths::sysid {
 namespace {
 
+// The calibration pass's poses, each ramped to and held (marths calibrate
+// finds the holds in the record by the same schedule).
+Excitation calibration_path(Node& node) {
+  const TestDefinition& t = node.test();
+  const calibrate::PassPoses p = calibrate::pass_poses(t, t.calibration.pass);
+  calibrate::QuasiStaticPath path = calibrate::quasi_static_path(p.poses, t);
+  node.log(fmt::format("quasi-static calibration pattern ({} pass): {} poses, ramp {:g} s, hold {:g} s, {} steps "
+                       "of {:.6f} s, peak [{:.4g} {:.4g} {:.4g}] mm [{:.4g} {:.4g} {:.4g}] deg",
+                       t.calibration.pass, p.poses.size(), t.calibration.ramp_s, t.calibration.settle_s,
+                       path.path.x.size() - 1, path.path.dt, path.path.peak[0] * 1e3, path.path.peak[1] * 1e3,
+                       path.path.peak[2] * 1e3, path.path.peak[3] * 180 / M_PI, path.path.peak[4] * 180 / M_PI,
+                       path.path.peak[5] * 180 / M_PI));
+  return std::move(path.path);
+}
+
+int play(Node& node, const Excitation& ex);
+
 int run(Node& node) {
   const TestDefinition& t = node.test();
+  if (t.calibration.pass != "none") return play(node, calibration_path(node));
   const Excitation ex = make_excitation(excitation_params(t));
   check_limits(ex, t);
   const std::uint64_t n_steps = ex.x.size() - 1;
@@ -28,6 +49,12 @@ int run(Node& node) {
                        t.sysid.rms[4] * 180 / M_PI, t.sysid.rms[5] * 180 / M_PI, ex.peak[0] * 1e3, ex.peak[1] * 1e3,
                        ex.peak[2] * 1e3, ex.peak[3] * 180 / M_PI, ex.peak[4] * 180 / M_PI, ex.peak[5] * 180 / M_PI));
 
+  return play(node, ex);
+}
+
+int play(Node& node, const Excitation& ex) {
+  const TestDefinition& t = node.test();
+  const std::uint64_t n_steps = ex.x.size() - 1;
   EndpointStats target_stats, restoring_stats;
   dds::Writer<marths_Target> target_writer(node.participant(), node.target_topic,
                                            node.loop_qos(t.step_rate_hz(), 1024));
@@ -134,6 +161,7 @@ int run(Node& node) {
 
 int main(int argc, char** argv) {
   return marths::service_main(argc, argv, "excite",
-                              "marths-excite: band-limited random excitation in place of numsub (marths sysid)",
+                              "marths-excite: band-limited random excitation (marths sysid) or the quasi-static calibration pattern "
+                              "(marths calibrate) in place of numsub",
                               marths::sysid::run);
 }

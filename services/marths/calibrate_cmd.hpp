@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -10,16 +11,26 @@ struct CalibrateOptions {
   std::string test;
   std::filesystem::path out;
   std::vector<std::string> sets;
-  int fit_poses = 60;
-  int validation_poses = 30;
-  std::uint64_t seed = 11;
+  // 0 (-1 for the seed): the test's calibration section (60, 30, 11 by default).
+  int fit_poses = 0, validation_poses = 0;
+  std::int64_t seed = -1;
+  // A rig's instrument: its logs of the two passes (marths-instrument
+  // publishes them); empty: the emulator's own instrument (plant.reference).
+  std::filesystem::path instrument_log, validation_log;
+  std::string dds_config = "auto";
+  bool progress = true;
+  bool refit = false;
 };
 
-// `marths calibrate TEST.yaml --out DIR` (paper 3.3 ii): drives the emulated
-// box through a quasi-static pattern, reads the emulated reference instrument,
-// fits the actuator and string-pot geometry, and writes DIR/calibration.yaml
-// (for controller.calibration) and DIR/summary.json with the errors before and
-// after on a validation pattern. Exit 0 when the paper's bounds are met.
+// `marths calibrate TEST.yaml --out DIR` (paper 3.3 ii), over the loop as
+// `marths sysid` is: a first run in lockstep (DIR/fit) with marths-excite
+// publishing the quasi-static pattern as Target (the validation poses, then
+// the fitting poses) through the test's geometry, the recorder keeping
+// DaqSample and ReferencePose; the fit on that record; a second run
+// (DIR/validation) of the validation poses through the fitted geometry.
+// Writes DIR/calibration.yaml (for controller.calibration) and
+// DIR/summary.json with the errors before and after. Exit 0 when the
+// paper's bounds are met.
 int calibrate(const CalibrateOptions& o);
 
 }  // namespace marths::launcher

@@ -117,12 +117,22 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"actuators", "string-pots"}));
 
   marths::launcher::CalibrateOptions cal;
-  CLI::App* cal_cmd = app.add_subcommand("calibrate", "quasi-static calibration of the (emulated) LBCB, paper 3.3 ii");
+  CLI::App* cal_cmd = app.add_subcommand("calibrate", "quasi-static calibration of the LBCB over the loop, paper 3.3 ii");
   cal_cmd->add_option("test", cal.test, "test definition (YAML), plant.model lbcb")->required()->check(CLI::ExistingFile);
   cal_cmd->add_option("--out", cal.out, "output folder (calibration.yaml, summary.json)")->required();
   cal_cmd->add_option("--set", cal.sets, "override a test field: key.path=value (repeatable)");
-  cal_cmd->add_option("--poses", cal.fit_poses, "poses of the fitting pattern");
-  cal_cmd->add_option("--validation-poses", cal.validation_poses, "poses of the validation pattern");
+  cal_cmd->add_option("--poses", cal.fit_poses, "poses of the fitting pattern (calibration.fit_poses)");
+  cal_cmd->add_option("--validation-poses", cal.validation_poses, "poses of the validation pattern (calibration.validation_poses)");
+  cal_cmd->add_option("--seed", cal.seed, "seed of the fitting poses (calibration.seed; validation: seed + 1)");
+  cal_cmd->add_option("--instrument-log", cal.instrument_log,
+                      "the reference instrument's log (csv) of the fitting pass, published by marths-instrument")
+      ->check(CLI::ExistingFile);
+  cal_cmd->add_option("--validation-log", cal.validation_log,
+                      "the instrument's log of the validation pass (with --instrument-log)")
+      ->check(CLI::ExistingFile);
+  cal_cmd->add_flag("--refit", cal.refit, "fit and validate again from DIR/fit and DIR/validation, without running the loop");
+  cal_cmd->add_option("--dds-config", cal.dds_config, "as for run");
+  cal_cmd->add_flag("!--no-progress", cal.progress, "do not print the runs' progress lines");
 
   marths::launcher::SysidOptions sid;
   CLI::App* sid_cmd = app.add_subcommand("sysid", "system identification (paper 3.3 iii): 6x6 H(f), fitted MIMO model, Bode plots");

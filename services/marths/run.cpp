@@ -227,7 +227,11 @@ int run(const RunOptions& options) {
     children.push_back(spawn(o.source, a, out_abs / "openfresco.log", so));
     wait_for_openfresco_client(t, children.back(), status_reader, g_interrupted);
   }
-  for (const std::string& s : {std::string("plant"), std::string("controller"), o.source}) {
+  // instrument.log: marths-instrument publishes a rig's reference instrument
+  // beside the loop (calibration), a service like the others.
+  std::vector<std::string> services{"plant", "controller", o.source};
+  if (!t.instrument.log.empty()) services.emplace_back("instrument");
+  for (const std::string& s : services) {
     // The site is gone (no client, or a refused one, until its timeout): the box is not started.
     if (s == "openfresco" || (o.source == "openfresco" && !children.front().running)) continue;
     auto [a, so] = placement(s, args);
@@ -311,6 +315,7 @@ int run(const RunOptions& options) {
     reap();
     int ready = 0;
     std::vector<std::string> expected{o.source, "controller", "plant"};
+    if (!t.instrument.log.empty()) expected.emplace_back("instrument");
     if (recorder) expected.push_back("recorder");
     std::string now_problem;
     for (const std::string& s : expected) {

@@ -88,6 +88,14 @@ class EmulatorHardware final : public HardwareInterface {
     return false;
   }
   bool scans_after_fault() const noexcept override { return true; }
+  bool true_pose(Vec6& out) const noexcept override {
+    if constexpr (kHasInterlock) {
+      out = plant_.pose();
+      return true;
+    }
+    (void)out;
+    return false;
+  }
 
   void report(const EventSink& sink) override {
     if (!trip_flag_.load(std::memory_order_acquire) || trip_reported_) return;

@@ -67,6 +67,13 @@ class HardwareInterface {
   // Whether read() still gives scans after a fault (the emulator measures
   // its own ramp; a target that is gone or in its own interlock does not).
   virtual bool scans_after_fault() const noexcept = 0;
+  // Real-time safe: the platform's true pose (m, rad) after the last write,
+  // where the component knows it (the emulated LBCB does: it is what its
+  // emulated reference instrument measures; a real-time target does not).
+  virtual bool true_pose(Vec6& out) const noexcept {
+    (void)out;
+    return false;
+  }
 
   // Not real-time: publishes what happened since the last call (faults,
   // refusals, counts) as Events. Called from the status thread and at the end.

@@ -18,11 +18,16 @@
 // plant publishes nothing more, goes on writing at the control rate while
 // the interface holds and ramps to rest, and stops: the controller sees its
 // plant gone.
+// With plant.reference on (a calibration pass), the emulated LBCB's
+// reference instrument publishes the platform's true pose within its
+// accuracy on ReferencePose every 1/plant.reference.rate of the test's time
+// (scan ticks, so that lockstep and realtime give the same record).
 #include <atomic>
 #include <cmath>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <random>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -69,7 +74,27 @@ class PlantNode {
         command_reader_(node.participant(), node.command_topic, node.loop_qos(t_.control_rate_hz)),
         state_reader_(node.participant(), node.state_topic, qos::state(t_.name)),
         ws_(node.participant()),
-        intruder_watch_(node, command_reader_) {
+        intruder_watch_(node, command_reader_),
+        reference_topic_(node.participant(), topic::kReferencePose) {
+    const auto& ref = t_.plant.reference;
+    Vec6 probe{};
+    if (ref.enabled && hw_->true_pose(probe)) {
+      qos::LoopTopic q;
+      q.period_s = 1.0 / ref.rate_hz;
+      q.deadline_factor = 0.0;  // an observer's topic: nothing waits on it
+      q.depth = std::max(64, static_cast<int>(std::ceil(ref.rate_hz)));
+      q.lease_s = t_.qos.lease_s;
+      q.partition = t_.name;
+      reference_writer_.emplace(node.participant(), reference_topic_, qos::loop_topic(q));
+      node.watch(*reference_writer_, reference_stats_);
+      reference_.site = t_.site;
+      copy_bounded(reference_.instrument, ref.instrument);
+      reference_.test_hash = t_.hash;
+      reference_.accuracy_translation = ref.translation_accuracy;
+      reference_.accuracy_rotation = ref.rotation_accuracy;
+      reference_every_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t_.control_rate_hz / ref.rate_hz)));
+      reference_rng_.seed(ref.seed);
+    }
     ws_.attach(command_reader_);
     node.watch(daq_writer_, daq_stats_);
     node.watch(command_reader_, command_stats_);
@@ -285,7 +310,25 @@ class PlantNode {
     }
     daq_.send_time_ns = wall_ns();
     if (daq_writer_.write(daq_)) daq_stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    if (reference_writer_ && daq_.tick % reference_every_ == 0) publish_reference(daq_.tick);
     node_.set_progress(applied_tick_, 0);
+  }
+
+  // Real-time safe: the emulated instrument's reading of the pose after this
+  // scan's tick, the true pose plus a uniform error within its accuracy.
+  void publish_reference(std::uint64_t tick) noexcept {
+    Vec6 q{};
+    if (!hw_->true_pose(q)) return;
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int j = 0; j < 6; ++j) {
+      const double acc = j < 3 ? reference_.accuracy_translation : reference_.accuracy_rotation;
+      reference_.pose[j] = q[j] + acc * u(reference_rng_);
+    }
+    reference_.seq = reference_seq_++;
+    reference_.tick = tick;
+    reference_.time = static_cast<double>(tick) / t_.control_rate_hz;
+    reference_.send_time_ns = wall_ns();
+    if (reference_writer_->write(reference_)) reference_stats_.samples.fetch_add(1, std::memory_order_relaxed);
   }
 
   bool finished() noexcept {
@@ -315,7 +358,12 @@ class PlantNode {
                               t_.qos.step_timeout_s));
     }
     const bool ok = !lost_ && !hw_->faulted() && done_phase_ == marths_PHASE_DONE;
-    node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_});
+    if (reference_writer_) {
+      node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_, &*reference_writer_});
+      reference_writer_->unregister(reference_);
+    } else {
+      node_.finish(ok ? marths_SERVICE_DONE : marths_SERVICE_FAILED, {&daq_writer_});
+    }
     daq_writer_.unregister(daq_);
     return ok ? 0 : 3;
   }
@@ -328,7 +376,12 @@ class PlantNode {
   dds::Reader<marths_TestState> state_reader_;
   dds::WaitSet ws_;
   security::IntruderWatch intruder_watch_;  // Event `intruder`: unsecured participants, a second command writer
-  EndpointStats daq_stats_, command_stats_;
+  EndpointStats daq_stats_, command_stats_, reference_stats_;
+  dds::Topic<marths_ReferencePose> reference_topic_;
+  std::optional<dds::Writer<marths_ReferencePose>> reference_writer_;
+  marths_ReferencePose reference_{};
+  std::uint64_t reference_every_ = 1, reference_seq_ = 0;
+  std::mt19937_64 reference_rng_;
 
   marths_ActuatorCommand cmd_{};
   marths_DaqSample daq_{};

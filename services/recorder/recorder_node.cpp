@@ -119,6 +119,16 @@ TopicTable<marths_Event> event_table(Table& t) {
       .field("message", &S::message);
 }
 
+// A reference instrument's poses (calibration): the emulated LBCB's or marths-instrument's.
+TopicTable<marths_ReferencePose> reference_table(Table& t) {
+  using S = marths_ReferencePose;
+  return TopicTable<S>(t)
+      .field("site", &S::site).field("instrument", &S::instrument).field("seq", &S::seq).field("tick", &S::tick)
+      .field("test_hash", &S::test_hash).field("send_time_ns", &S::send_time_ns).field("time", &S::time)
+      .field("pose", &S::pose).field("accuracy_translation", &S::accuracy_translation)
+      .field("accuracy_rotation", &S::accuracy_rotation);
+}
+
 // The operator's parameters: the values at the start (change_seq 0) and
 // every change (its time, step and tick, the old and new values).
 TopicTable<marths_Parameter> parameter_table(Table& t) {
@@ -227,6 +237,12 @@ int run(int argc, char** argv) {
   // Not one of the endpoints reported in ServiceStatus (it has room for the seven above).
   marths::EndpointStats parameter_stats;
   Channel<marths_Parameter> parameter{parameter_r, parameter_table(file.table("Parameter")), parameter_stats};
+  // The eighth endpoint of ServiceStatus: its counts are checked against its
+  // publishers' like the loop topics' (below).
+  marths::dds::Topic<marths_ReferencePose> reference_topic(pp, marths::topic::kReferencePose);
+  marths::dds::Reader<marths_ReferencePose> reference_r(pp, reference_topic, q);
+  marths::EndpointStats reference_stats;
+  Channel<marths_ReferencePose> reference{reference_r, reference_table(file.table("ReferencePose")), reference_stats};
   file.flush();
 
   const marths::dds::ReaderBase* readers[7] = {&target_r, &restoring_r, &command_r, &daq_r,
@@ -237,6 +253,9 @@ int run(int argc, char** argv) {
     ws.attach(*readers[i]);
   }
   ws.attach(parameter_r);
+  // Not attached to the wait set (it holds eight): the instrument publishes
+  // while the loop does, whose samples wake the recorder every few ms.
+  node.watch(reference_r, reference_stats);
   node.set_progress_unit("Restoring samples recorded");
   node.start_status(0.2);
 
@@ -253,7 +272,8 @@ int run(int argc, char** argv) {
   auto drain = [&]() -> int {
     int n = 0;
     backlog = false;
-    for (int got : {target.drain(kRound), restoring.drain(kRound), command.drain(kRound), daq.drain(kRound)}) {
+    for (int got : {target.drain(kRound), restoring.drain(kRound), command.drain(kRound), daq.drain(kRound),
+                    reference.drain(kRound)}) {
       n += got;
       backlog = backlog || got >= kRound;
     }
@@ -332,10 +352,13 @@ int run(int argc, char** argv) {
       if (!final) provisional.insert(t);
     }
   }
-  const auto& names = kTopics;
+  const char* names[8] = {kTopics[0], kTopics[1], kTopics[2], kTopics[3], kTopics[4], kTopics[5], kTopics[6],
+                          "ReferencePose"};
   std::string line;
-  for (int i = 0; i < 7; ++i) {
-    recorded[names[i]] = stats[i].samples.load();
+  for (int i = 0; i < 8; ++i) {
+    const marths::EndpointStats& st = i < 7 ? stats[i] : reference_stats;
+    if (i == 7 && st.samples.load() == 0 && !published.count(names[i])) continue;  // no instrument in this test
+    recorded[names[i]] = st.samples.load();
     auto it = published.find(names[i]);
     const bool bound = provisional.count(names[i]) > 0;
     line += it != published.end()

@@ -1,6 +1,6 @@
 """The layout's rules, checked on the source tree and the build:
 
-- a process of the loop (services/<numsub|controller|plant|recorder|excite|openfresco>/)
+- a process of the loop (services/<numsub|controller|plant|recorder|excite|instrument|openfresco>/)
   includes only common/, its own folder and the generated topic types: never
   another process's code nor the operator's command and offline procedures
   (services/marths/);
@@ -17,7 +17,7 @@ import re
 import subprocess
 import sys
 
-LOOP = ["numsub", "controller", "plant", "recorder", "excite", "openfresco"]
+LOOP = ["numsub", "controller", "plant", "recorder", "excite", "instrument", "openfresco"]
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 

@@ -1,4 +1,5 @@
 #include "services/marths/calibrate/calibration.hpp"
+#include "tests/unit/quasi_static_driver.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <fmt/format.h>
+
 #include <ceres/ceres.h>
 
 namespace marths::calibrate {
@@ -140,106 +142,66 @@ void finish(ErrorStats& st) {
 
 }  // namespace
 
-// ---------------------------------------------------------------- pattern
+// ---------------------------------------------------------------- samples
 
-std::array<double, 6> default_pattern_range() noexcept {
-  const lbcb::Capacity c = lbcb::small_lbcb_capacity();
-  constexpr double deg = std::numbers::pi / 180.0;
-  return {0.6 * c.pose[0], 0.6 * c.pose[1], 0.6 * c.pose[2], 7.0 * deg, 7.0 * deg, 7.0 * deg};
-}
-
-std::vector<Vec6> random_pattern(int n, const std::array<double, 6>& half_range,
-                                 std::uint64_t seed, const lbcb::LbcbKinematics& kin,
-                                 const lbcb::Capacity& capacity, double stroke_fraction) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::vector<Vec6> out;
-  out.reserve(static_cast<std::size_t>(std::max(n, 0)));
-  long tries = 0;
-  while (static_cast<int>(out.size()) < n) {
-    if (++tries > 1000L * n) {
-      throw std::runtime_error("random_pattern: too few poses within the stroke limits");
-    }
-    Vec6 q{};
-    for (int j = 0; j < 6; ++j) q[j] = half_range[j] * u(rng);
-    Vec6 s{};
-    kin.inverse(q, s);
-    bool ok = true;
-    for (int i = 0; i < 6; ++i) ok = ok && std::abs(s[i]) <= stroke_fraction * capacity.stroke[i];
-    if (ok) out.push_back(q);
-  }
-  return out;
-}
-
-// ---------------------------------------------------------------- driver
-
-QuasiStaticDriver::QuasiStaticDriver(plant::LbcbPlant& plant, const DriverOptions& options)
-    : plant_(plant), opt_(options), last_cmd_(plant.applied_command()), rng_(options.reference_seed) {
-  if (!(opt_.ramp_time >= 0.0) || !(opt_.settle_time >= 0.0) || opt_.scans < 1) {
-    throw std::invalid_argument("QuasiStaticDriver: negative times or scans < 1");
-  }
-}
-
-void QuasiStaticDriver::move(const Vec6& strokes) {
-  const double dt = plant_.dt();
-  const int n_ramp = static_cast<int>(std::ceil(opt_.ramp_time / dt));
-  const int n_hold = static_cast<int>(std::ceil(opt_.settle_time / dt));
-  const Vec6 from = last_cmd_;
-  Vec6 cmd{};
-  for (int k = 1; k <= n_ramp + n_hold; ++k) {
-    const double a = k >= n_ramp ? 1.0
-                                 : 0.5 - 0.5 * std::cos(std::numbers::pi * k / n_ramp);
-    for (int i = 0; i < 6; ++i) cmd[i] = from[i] + a * (strokes[i] - from[i]);
-    plant_.step(cmd);
-    if (plant_.interlock().tripped) {
-      const plant::InterlockStatus& st = plant_.interlock();
-      throw std::runtime_error(std::string("quasi-static driver: interlock tripped (") +
-                               plant::to_string(st.reason) + ", index " +
-                               std::to_string(st.index) + ", value " + std::to_string(st.value) +
-                               ", limit " + std::to_string(st.limit) + ")");
-    }
-  }
-  last_cmd_ = strokes;
-}
-
-Sample QuasiStaticDriver::go_to(const Vec6& target, const lbcb::Geometry& actuators) {
-  const lbcb::LbcbKinematics kin(actuators, actuators);
-  Sample s;
-  s.target = target;
-  kin.inverse(target, s.command);
-  move(s.command);
-  plant::DaqReading d;
-  for (int k = 0; k < opt_.scans; ++k) {
-    if (k > 0) plant_.step(s.command);
-    plant_.measure(d);
-    for (int i = 0; i < 6; ++i) {
-      s.stroke[i] += d.stroke[i] / opt_.scans;
-      s.force[i] += d.force[i] / opt_.scans;
-      s.ext[i] += d.ext[i] / opt_.scans;
-    }
-    for (double v : plant_.velocity()) s.residual_speed = std::max(s.residual_speed, std::abs(v));
-  }
-  s.true_pose = plant_.pose();
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int j = 0; j < 3; ++j) {
-    s.reference[j] = s.true_pose[j] + opt_.reference_translation_noise * u(rng_);
-  }
-  for (int j = 3; j < 6; ++j) {
-    s.reference[j] = s.true_pose[j] + opt_.reference_rotation_noise * u(rng_);
-  }
-  return s;
-}
-
-std::vector<Sample> QuasiStaticDriver::run(const std::vector<Vec6>& pattern,
-                                           const lbcb::Geometry& actuators) {
+std::vector<Sample> samples_at(const std::vector<PoseWindow>& windows, const DaqRecord& daq,
+                               const ReferenceRecord& reference, double settle_s,
+                               std::vector<std::string>* problems) {
+  auto note = [&](std::string what) {
+    if (problems != nullptr) problems->push_back(std::move(what));
+  };
+  // Both are in time order from the recorder; sort indices anyway (a
+  // reader may deliver two writers' samples interleaved).
+  std::vector<std::size_t> di(daq.time.size()), ri(reference.time.size());
+  for (std::size_t k = 0; k < di.size(); ++k) di[k] = k;
+  for (std::size_t k = 0; k < ri.size(); ++k) ri[k] = k;
+  std::sort(di.begin(), di.end(), [&](std::size_t a, std::size_t b) { return daq.time[a] < daq.time[b]; });
+  std::sort(ri.begin(), ri.end(), [&](std::size_t a, std::size_t b) { return reference.time[a] < reference.time[b]; });
   std::vector<Sample> out;
-  out.reserve(pattern.size());
-  for (const Vec6& q : pattern) out.push_back(go_to(q, actuators));
+  out.reserve(windows.size());
+  for (std::size_t p = 0; p < windows.size(); ++p) {
+    const PoseWindow& w = windows[p];
+    Sample s;
+    s.target = w.target;
+    const auto first = std::lower_bound(di.begin(), di.end(), w.scan_start_s,
+                                        [&](std::size_t k, double v) { return daq.time[k] < v; });
+    int n = 0;
+    for (auto it = first; it != di.end() && daq.time[*it] <= w.scan_end_s; ++it) {
+      for (int i = 0; i < 6; ++i) {
+        s.stroke[i] += daq.stroke[*it][i];
+        s.force[i] += daq.force[*it][i];
+        s.ext[i] += daq.ext[*it][i];
+      }
+      ++n;
+    }
+    if (n == 0) {
+      note(fmt::format("pose {}: no DAQ scan in its window {:.6f}-{:.6f} s", p, w.scan_start_s, w.scan_end_s));
+      continue;
+    }
+    for (int i = 0; i < 6; ++i) {
+      s.stroke[i] /= n;
+      s.force[i] /= n;
+      s.ext[i] /= n;
+    }
+    // The platform is at rest over the second half of the hold.
+    const double mid = 0.5 * (w.scan_start_s + w.scan_end_s);
+    const double lo = w.scan_end_s - 0.5 * settle_s, hi = w.scan_end_s + (w.scan_end_s - w.scan_start_s);
+    auto r = std::lower_bound(ri.begin(), ri.end(), lo, [&](std::size_t k, double v) { return reference.time[k] < v; });
+    double best = -1.0;
+    for (; r != ri.end() && reference.time[*r] <= hi; ++r) {
+      const double d = std::abs(reference.time[*r] - mid);
+      if (best < 0.0 || d < best) {
+        best = d;
+        s.reference = reference.pose[*r];
+      }
+    }
+    if (best < 0.0) {
+      note(fmt::format("pose {}: no reference sample between {:.6f} and {:.6f} s", p, lo, hi));
+      continue;
+    }
+    out.push_back(s);
+  }
   return out;
-}
-
-void QuasiStaticDriver::go_home(const lbcb::Geometry& actuators) {
-  (void)go_to(Vec6{}, actuators);
 }
 
 // ---------------------------------------------------------------- fits
@@ -287,11 +249,6 @@ Evaluation evaluate(const std::vector<Sample>& samples, const Calibration& cal) 
   finish(ev.command);
   finish(ev.measurement);
   return ev;
-}
-
-Evaluation evaluate(QuasiStaticDriver& driver, const std::vector<Vec6>& pattern,
-                    const Calibration& cal) {
-  return evaluate(driver.run(pattern, cal.actuators), cal);
 }
 
 }  // namespace marths::calibrate

@@ -1,11 +1,13 @@
 // Quasi-static calibration of the LBCB geometry (paper 3.3 ii). Pure: no DDS.
 //
 // The as-built box differs from the nominal pin file by pin errors; the
-// controller knows only the nominal geometry. A quasi-static driver moves the
-// (emulated) box through a pattern of poses, each commanded through the IK of
-// the current geometry estimate, slowly ramped and left to settle, then
-// averages a few DAQ scans (LVDT strokes, load cells, string pots) and reads a
-// reference instrument (the plant's true pose plus uniform noise). Two
+// controller knows only the nominal geometry. `marths calibrate` runs the
+// loop through a quasi-static pattern of poses (common/calibration_pattern.hpp),
+// each commanded through the IK of the current geometry, ramped and left to
+// settle; from the record it averages a few DAQ scans at the end of each hold
+// (LVDT strokes, load cells, string pots) and takes the reference
+// instrument's pose (ReferencePose: the emulator's true pose within the
+// instrument's accuracy, or a real instrument's log). Two
 // independent least-squares fits (Ceres, AutoDiff, Levenberg–Marquardt) then
 // estimate
 //   (a) the string-pot geometry, minimising length_i(reference) − pot_i, and
@@ -27,7 +29,7 @@
 #include "common/formats/calibration.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
-#include "services/plant/lbcb_plant.hpp"
+#include "common/calibration_pattern.hpp"
 
 namespace marths::calibrate {
 
@@ -38,28 +40,6 @@ using lbcb::Vec6;
 using formats::Calibration;
 using formats::load_calibration;
 using formats::save_calibration;
-
-// Half ranges of the calibration pattern: ±60 % of Table 1 in translation
-// (x ±30 mm, y, z ±15 mm) and ±7° in rotation.
-std::array<double, 6> default_pattern_range() noexcept;
-
-// `n` poses uniform in the box ±half_range (seeded), keeping only those whose
-// strokes (IK of `kin`) stay within `stroke_fraction` of the capacity; the
-// rest pose is not included. Throws std::runtime_error if n poses cannot be
-// found in 1000·n draws.
-std::vector<Vec6> random_pattern(int n, const std::array<double, 6>& half_range,
-                                 std::uint64_t seed, const lbcb::LbcbKinematics& kin,
-                                 const lbcb::Capacity& capacity, double stroke_fraction = 0.85);
-
-struct DriverOptions {
-  double ramp_time = 0.5;    // s, smooth (cosine) ramp of the strokes to the new command
-  double settle_time = 1.5;  // s, hold before the scans
-  int scans = 8;             // DAQ scans averaged per pose (one per step)
-  double reference_translation_noise = 0.02e-3;  // m, uniform ±
-  // ±0.02 mm over a 0.15 m lever (the platform's half size): ≈ 0.0076°.
-  double reference_rotation_noise = 0.02e-3 / 0.15;  // rad, uniform ±
-  std::uint64_t reference_seed = 7;
-};
 
 // One settled pose of the pattern.
 struct Sample {
@@ -73,28 +53,25 @@ struct Sample {
   double residual_speed = 0.0;  // max |velocity| component at the scans (settling check)
 };
 
-class QuasiStaticDriver {
- public:
-  // The plant is the true box; it is not owned and must outlive the driver.
-  QuasiStaticDriver(plant::LbcbPlant& plant, const DriverOptions& options);
-
-  // Commands `target` through IK with `actuators`, ramps, settles, scans.
-  // Throws std::runtime_error if the plant's interlock trips (naming it).
-  Sample go_to(const Vec6& target, const lbcb::Geometry& actuators);
-  std::vector<Sample> run(const std::vector<Vec6>& pattern, const lbcb::Geometry& actuators);
-  // Back to the rest pose (same ramp and settling).
-  void go_home(const lbcb::Geometry& actuators);
-
-  plant::LbcbPlant& plant() noexcept { return plant_; }
-  const DriverOptions& options() const noexcept { return opt_; }
-
- private:
-  void move(const Vec6& strokes);
-  plant::LbcbPlant& plant_;
-  DriverOptions opt_;
-  Vec6 last_cmd_{};
-  std::mt19937_64 rng_;
+// The record of a calibration pass, as the fit reads it: the DAQ scans and
+// the reference instrument's samples, each on the test's clock (s since the
+// start: a scan's tick / rates.control, the instrument's own timestamp).
+struct DaqRecord {
+  std::vector<double> time;
+  std::vector<Vec6> stroke, force, ext;
 };
+struct ReferenceRecord {
+  std::vector<double> time;
+  std::vector<Vec6> pose;
+};
+
+// One Sample per pose window: the DAQ scans inside its scan window averaged,
+// and the reference sample nearest to the window's middle within the second
+// half of the hold. A pose without scans or without a reference sample
+// there is left out and named in `problems` (with its index and times).
+std::vector<Sample> samples_at(const std::vector<PoseWindow>& windows, const DaqRecord& daq,
+                               const ReferenceRecord& reference, double settle_s,
+                               std::vector<std::string>* problems = nullptr);
 
 struct FitOptions {
   double prior_sigma = 0.003;  // m, pin-error std of the prior about nominal
@@ -144,11 +121,8 @@ struct Evaluation {
   int forward_failures = 0;
 };
 
-// Drives `pattern` with cal.actuators and evaluates both errors against the
-// reference instrument.
-Evaluation evaluate(QuasiStaticDriver& driver, const std::vector<Vec6>& pattern,
-                    const Calibration& cal);
-// The same from samples already taken with cal.actuators.
+// Both errors of samples taken with cal.actuators, against the reference
+// instrument.
 Evaluation evaluate(const std::vector<Sample>& samples, const Calibration& cal);
 
 }  // namespace marths::calibrate
