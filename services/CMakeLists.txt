@@ -154,7 +154,7 @@ add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/s
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
   marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp marths/benchmark_eval.cpp)
 # numsub's model: the RTHS benchmark's reference response, offline (benchmark_eval.hpp).
-target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_recorder_file marths_plant_config marths_sysid
+target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_recorder_file marths_instrument_log marths_plant_config marths_sysid
   marths_design marths_controller_model marths_numsub_model PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(marths PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   # `marths report` and `marths sysid` also look beside the binary; these are the source tree's copies.

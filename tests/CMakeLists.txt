@@ -65,8 +65,9 @@ marths_test(test_dds_qos dds integration/test_dds_qos.cpp)
 target_link_libraries(test_dds_qos PRIVATE marths_dds)
 
 marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
-target_link_libraries(test_end_to_end PRIVATE nlohmann_json::nlohmann_json)
-add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant)
+target_link_libraries(test_end_to_end PRIVATE nlohmann_json::nlohmann_json marths_recorder_file)
+add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant marths-excite marths-recorder
+  marths-instrument)
 
 # The recorder's file and the monitor's arithmetic, without DDS.
 marths_test(test_recorder unit integration/test_recorder.cpp)
@@ -269,6 +270,10 @@ endforeach()
 
 # What each loop service does with a received sample (the plant's command,
 # numsub's Restoring, the controller's TestControl), as the nodes call it.
+# A reference instrument's log (marths-instrument): units, refusals.
+marths_test(test_instrument_log unit unit/test_instrument_log.cpp)
+target_link_libraries(test_instrument_log PRIVATE marths_instrument_log)
+
 marths_test(test_sample_checks unit unit/test_sample_checks.cpp)
 target_include_directories(test_sample_checks PRIVATE ${PROJECT_SOURCE_DIR})
 
@@ -280,7 +285,8 @@ target_link_libraries(test_fuzz_findings PRIVATE marths_numsub_model marths_cont
 # The layout's rules: what the loop's processes include and link, and that a
 # pure unit test links no DDS.
 set(MARTHS_PURE_TESTS test_ground_motion test_config test_metrics test_rt_loop test_numsub_model test_plant_model
-  test_lbcb_kinematics test_controller_model test_openfresco_protocol test_udp_layout test_sample_checks)
+  test_lbcb_kinematics test_controller_model test_openfresco_protocol test_udp_layout test_sample_checks
+  test_instrument_log)
 set(pure_files "")
 foreach(t ${MARTHS_PURE_TESTS})
   list(APPEND pure_files $<TARGET_FILE:${t}>)

@@ -53,7 +53,9 @@ double unit_factor(int column, const std::string& unit) {
 InstrumentLog parse_log(const std::string& text, const std::string& name) {
   InstrumentLog log;
   std::vector<std::string> errors;
+  std::size_t problems = 0;
   auto error = [&](int line, int column, const std::string& what) {
+    ++problems;
     if (errors.size() < kMaxErrors) {
       errors.push_back(column > 0 ? fmt::format("{}:{}: column {} ({}): {}", name, line, column, kColumns[column - 1], what)
                                   : fmt::format("{}:{}: {}", name, line, what));
@@ -136,7 +138,7 @@ InstrumentLog parse_log(const std::string& text, const std::string& name) {
   if (!header && errors.empty()) error(n, 0, "no header (time, x, y, z, rx, ry, rz) and no rows");
   if (errors.empty() && log.time.empty()) error(n, 0, "no rows after the header");
   if (!errors.empty()) {
-    std::string msg = fmt::format("instrument log {}: {} problem(s):", name, errors.size());
+    std::string msg = fmt::format("instrument log {}: {} problem(s):", name, problems);
     for (const std::string& e : errors) msg += "\n  " + e;
     throw LogError(msg);
   }

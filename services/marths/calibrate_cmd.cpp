@@ -16,6 +16,7 @@
 #include "common/lbcb_kinematics.hpp"
 #include "common/reference_check.hpp"
 #include "services/marths/calibrate/calibration.hpp"
+#include "services/instrument/instrument_log.hpp"
 #include "services/marths/run.hpp"
 #include "services/recorder/record_reader.hpp"
 
@@ -178,6 +179,10 @@ int calibrate(const CalibrateOptions& o) {
   if (!o.validation_log.empty() && o.instrument_log.empty()) {
     throw ConfigError("marths calibrate: --validation-log goes with --instrument-log (the fitting pass's log)");
   }
+  // The logs checked here, before anything starts, so that a bad row is
+  // reported once and clearly (marths-instrument checks them again).
+  for (const auto* log : {&o.instrument_log, &o.validation_log})
+    if (!log->empty()) (void)instrument::read_log(*log);
   const TestDefinition t = load_test(o.test, sets);
   if (t.plant.model != "lbcb") {
     throw ConfigError(fmt::format("{}: plant.model is '{}': calibration is for the lbcb geometry", t.file.string(),

@@ -13,6 +13,8 @@
 #include <regex>
 #include <sstream>
 
+#include "services/recorder/record_reader.hpp"
+
 namespace {
 
 const std::string kBin = MARTHS_BIN_DIR;
@@ -174,22 +176,125 @@ TEST(EndToEnd, CommandPastALimitHoldsRampsToRestAndSaysSo) {
   std::filesystem::remove_all(out);
 }
 
-TEST(EndToEnd, CalibrateThenRunWithTheCalibration) {
-  // Paper 3.3 ii through the operator's command, then the controller loads
-  // the file and the example still runs within the band.
+// A calibration pattern short enough for the suite (28 + 8 poses, 0.8 s
+// each, ~30 s of the test's time in lockstep); `marths calibrate` without
+// these sets runs the paper's 60 + 30 poses of 2 s.
+const std::string kCalibrationSets =
+    " --set test.domain_id=207 --set calibration.fit_poses=20 --set calibration.validation_poses=8"
+    " --set calibration.ramp=0.3 --set calibration.settle=0.5";
+
+int calibrate(const std::string& args, std::string* output) {
+  const std::string cmd = kBin + "/marths calibrate " + kExample + " " + args + kCalibrationSets + " --no-progress 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  char buf[4096];
+  while (fgets(buf, sizeof buf, p)) *output += buf;
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Paper 3.3 ii, asserted on the figures themselves.
+void expect_paper_bounds(const nlohmann::json& s, const std::string& context) {
+  const auto& a = s["after"];
+  EXPECT_LT(a["command"]["max_translation_mm"].get<double>(), 0.25) << context;
+  EXPECT_LT(a["command"]["max_rotation_deg"].get<double>(), 0.05) << context;
+  EXPECT_LT(a["measurement"]["max_translation_mm"].get<double>(), 0.2) << context;
+  EXPECT_LT(a["measurement"]["max_rotation_deg"].get<double>(), 0.03) << context;
+  EXPECT_EQ(a["forward_failures"].get<int>(), 0) << context;
+  EXPECT_EQ(s["validation_poses"].get<int>(), 8) << context;
+  EXPECT_EQ(s["fit_poses"].get<int>(), 20) << context;
+  EXPECT_TRUE(s["within_bounds"].get<bool>()) << context;
+  // The nominal geometry is clearly worse: the fit did something.
+  EXPECT_GT(s["before"]["command"]["max_translation_mm"].get<double>(),
+            3.0 * a["command"]["max_translation_mm"].get<double>()) << context;
+}
+
+// A pass's ReferencePose as an instrument's export would give it: the
+// instrument's clock `clock_offset` s ahead of the test's, mm and deg.
+void write_instrument_log(const std::filesystem::path& record, const std::filesystem::path& csv, double clock_offset) {
+  const marths::recorder::RecordReader r(record);
+  const auto time = r.doubles("ReferencePose", "time", 1);
+  const auto pose = r.doubles("ReferencePose", "pose", 6);
+  ASSERT_GT(time.size(), 100u) << record;
+  std::ofstream out(csv);
+  out << "# exported by the test from " << record.string() << "\n"
+      << "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]\n";
+  char line[512];
+  for (std::size_t k = 0; k < time.size(); ++k) {
+    const double* q = &pose[6 * k];
+    std::snprintf(line, sizeof line, "%.9f, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time[k] + clock_offset,
+                  q[0] * 1e3, q[1] * 1e3, q[2] * 1e3, q[3] * 180.0 / M_PI, q[4] * 180.0 / M_PI, q[5] * 180.0 / M_PI);
+    out << line;
+  }
+}
+
+TEST(EndToEnd, CalibrateOverDdsThenFromAnInstrumentLogThenRun) {
+  // Paper 3.3 ii through the operator's command: the pattern runs through
+  // the loop over DDS (marths-excite, controller, plant, recorder), the fit
+  // on the record; the emulated instrument is the reference.
   const auto out = fresh_dir("marths_e2e_calibrate");
-  const std::string cmd = kBin + "/marths calibrate " + kExample + " --out " + out.string() + " 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  const std::string c = read_file(out / "summary.json");
-  EXPECT_NE(c.find("\"within_bounds\": true"), std::string::npos) << c;
+  std::string o1;
+  ASSERT_EQ(calibrate("--out " + (out / "emulated").string(), &o1), 0) << o1;
+  const auto s1 = nlohmann::json::parse(read_file(out / "emulated" / "summary.json"));
+  expect_paper_bounds(s1, o1);
+  EXPECT_EQ(s1["reference"], "emulator");
+  EXPECT_EQ(s1["passes"]["fit"]["reference_refused"].get<int>(), 0);
+  EXPECT_EQ(s1["passes"]["fit"]["instruments"].get<std::string>().rfind("k600-emulated", 0), 0u) << o1;
+  EXPECT_NE(o1.find("after   command"), std::string::npos) << o1;
+
+  // The same box with a rig's instrument instead: the emulator's reference
+  // off, the poses of the first calibration's records exported as the
+  // instrument's logs (its clock 100 s ahead, undone by time_offset),
+  // published by marths-instrument and matched to the holds by time.
+  write_instrument_log(out / "emulated" / "fit" / "record.mat", out / "fit.csv", 100.0);
+  write_instrument_log(out / "emulated" / "validation" / "record.mat", out / "validation.csv", 100.0);
+  std::string o2;
+  ASSERT_EQ(calibrate("--out " + (out / "instrument").string() + " --instrument-log " + (out / "fit.csv").string() +
+                          " --validation-log " + (out / "validation.csv").string() +
+                          " --set instrument.time_offset=-100 --set instrument.id=k600",
+                      &o2),
+            0)
+      << o2;
+  const auto s2 = nlohmann::json::parse(read_file(out / "instrument" / "summary.json"));
+  expect_paper_bounds(s2, o2);
+  EXPECT_EQ(s2["reference"], "instrument log");
+  EXPECT_EQ(s2["passes"]["fit"]["instruments"].get<std::string>().rfind("k600 (", 0), 0u) << o2;
+  EXPECT_EQ(s2["passes"]["fit"]["reference_samples"], s1["passes"]["fit"]["reference_samples"]);
+  // The same references at the same times: the same fit, to the csv's rounding.
+  for (const char* e : {"command", "measurement"})
+    for (const char* f : {"max_translation_mm", "max_rotation_deg"})
+      EXPECT_NEAR(s2["after"][e][f].get<double>(), s1["after"][e][f].get<double>(), 1e-6) << e << " " << f;
+
+  // The controller loads the file and the example still runs within the band.
   const Result r = run(kExample + " --out " + (out / "run").string() +
                        " --no-progress --set test.domain_id=54 --set test.duration=10"
-                       " --set controller.calibration=" + (out / "calibration.yaml").string());
+                       " --set controller.calibration=" + (out / "instrument" / "calibration.yaml").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string s = read_file(out / "run" / "summary.json");
   EXPECT_EQ(number(s, "steps_completed"), number(s, "steps_planned"));
   EXPECT_GE(number(s, "rms_error_pct"), 7.0);
   EXPECT_LE(number(s, "rms_error_pct"), 12.0);
+  std::filesystem::remove_all(out);
+}
+
+TEST(EndToEnd, CalibrateRefusesABadInstrumentLog) {
+  // A bad row stops the calibration before anything moves, naming the file,
+  // the line and the column.
+  const auto out = fresh_dir("marths_e2e_calibrate_badlog");
+  std::filesystem::create_directories(out);
+  {
+    std::ofstream f(out / "bad.csv");
+    f << "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]\n"
+         "0.0, 0, 0, 0, 0, 0, 0\n"
+         "0.01, 0, nan, 0, 0, 0, 0\n";
+  }
+  std::string o;
+  EXPECT_NE(calibrate("--out " + (out / "cal").string() + " --instrument-log " + (out / "bad.csv").string() +
+                          " --set test.domain_id=208",
+                      &o),
+            0);
+  EXPECT_NE(o.find((out / "bad.csv").string() + ":3: column 3 (y): 'nan' is not finite"), std::string::npos) << o;
+  EXPECT_FALSE(std::filesystem::exists(out / "cal" / "calibration.yaml"));
   std::filesystem::remove_all(out);
 }
 

@@ -1,12 +1,13 @@
 // What each loop service does with a received sample, as the pure functions
 // the nodes call (the fuzz targets of tests/fuzz feed them any values): the
-// plant's ActuatorCommand, numsub's Restoring and the controller's
-// TestControl after the start.
+// plant's ActuatorCommand, numsub's Restoring, the controller's
+// TestControl after the start and the calibration's ReferencePose.
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <limits>
 
+#include "common/reference_check.hpp"
 #include "services/controller/test_state_machine.hpp"
 #include "services/numsub/restoring_check.hpp"
 #include "services/plant/command_check.hpp"
@@ -106,6 +107,32 @@ TEST(ControllerTestControl, StartIsSkippedHoldAndResumeAreReadAnythingElseAborts
     ASSERT_TRUE(controller::input_after_start(other, in)) << other;
     EXPECT_EQ(in, Input::abort) << other;
   }
+}
+
+TEST(ReferencePoseCheck, UsesAFiniteSampleOfThisTest) {
+  const double q[6] = {0.01, -0.002, 0.003, 0.01, -0.02, 0.0};
+  EXPECT_EQ(check_reference(kHash, 12.5, q, 2e-5, 1.3e-4, kHash), ReferenceVerdict::use);
+}
+
+TEST(ReferencePoseCheck, RefusesBadFields) {
+  const double q[6] = {0.01, -0.002, 0.003, 0.01, -0.02, 0.0};
+  EXPECT_EQ(check_reference(kHash + 1, 12.5, q, 2e-5, 1.3e-4, kHash), ReferenceVerdict::foreign);
+  // Another definition is refused before anything else is looked at.
+  const double nan_pose[6] = {kNaN, 0, 0, 0, 0, 0};
+  EXPECT_EQ(check_reference(kHash + 1, kNaN, nan_pose, kNaN, kNaN, kHash), ReferenceVerdict::foreign);
+  for (double t : {kNaN, kInf, -kInf, -0.001})
+    EXPECT_EQ(check_reference(kHash, t, q, 2e-5, 1.3e-4, kHash), ReferenceVerdict::bad_time) << t;
+  for (int i = 0; i < 6; ++i)
+    for (double bad : {kNaN, kInf, -kInf}) {
+      double p[6] = {0, 0, 0, 0, 0, 0};
+      p[i] = bad;
+      EXPECT_EQ(check_reference(kHash, 1.0, p, 2e-5, 1.3e-4, kHash), ReferenceVerdict::non_finite_pose) << i;
+    }
+  for (double a : {0.0, -1e-5, kNaN, kInf}) {
+    EXPECT_EQ(check_reference(kHash, 1.0, q, a, 1.3e-4, kHash), ReferenceVerdict::bad_accuracy) << a;
+    EXPECT_EQ(check_reference(kHash, 1.0, q, 2e-5, a, kHash), ReferenceVerdict::bad_accuracy) << a;
+  }
+  EXPECT_STREQ(to_string(ReferenceVerdict::non_finite_pose), "pose not finite");
 }
 
 }  // namespace
