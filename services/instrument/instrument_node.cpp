@@ -71,8 +71,11 @@ int run(Node& node) {
   bool done = false;
   const auto timeout = static_cast<std::int64_t>(t.qos.step_timeout_s * 1e9);
   std::int64_t last_daq = monotonic_ns();
-  while (!done) {
-    double now = -1.0;
+  // A row goes out at the scan nearest to its time (the log's times,
+  // shifted by the offset, fall between ticks and carry rounding).
+  auto tick_of = [&](double time) { return static_cast<std::int64_t>(std::llround(time * t.control_rate_hz)); };
+  std::int64_t now = -1;
+  for (int last_round = 0; last_round < 2;) {
     while (daq_reader.take(d)) {
       if (d.site != t.site) continue;
       if (d.test_hash != t.hash) {
@@ -80,13 +83,13 @@ int run(Node& node) {
         continue;
       }
       daq_stats.samples.fetch_add(1, std::memory_order_relaxed);
-      now = std::max(now, static_cast<double>(d.tick) / t.control_rate_hz);
+      now = std::max(now, static_cast<std::int64_t>(d.tick));
       last_daq = monotonic_ns();
     }
-    for (; now >= 0.0 && next < log.time.size() && log.time[next] + offset <= now; ++next) {
+    for (; now >= 0 && next < log.time.size() && tick_of(log.time[next] + offset) <= now; ++next) {
       s.seq = seq++;
       s.time = log.time[next] + offset;
-      s.tick = static_cast<std::uint64_t>(std::llround(s.time * t.control_rate_hz));
+      s.tick = static_cast<std::uint64_t>(tick_of(s.time));
       for (int i = 0; i < 6; ++i) s.pose[i] = log.pose[next][i];
       s.send_time_ns = wall_ns();
       if (writer.write(s)) writer_stats.samples.fetch_add(1, std::memory_order_relaxed);
@@ -98,13 +101,19 @@ int run(Node& node) {
       if (ts.phase == marths_PHASE_DONE || ts.phase == marths_PHASE_ABORTED) done = true;
       if (ts.phase == marths_PHASE_HELD || ts.phase == marths_PHASE_RAMP_DOWN) last_daq = monotonic_ns();
     }
-    if (!done && monotonic_ns() - last_daq > timeout) {
+    if (done) {
+      // The plant's last scans may come after the controller's DONE: one
+      // more round once the topic has had time to deliver them.
+      if (++last_round < 2) ws.wait(DDS_MSECS(200));
+      continue;
+    }
+    if (monotonic_ns() - last_daq > timeout) {
       node.event(marths_SEVERITY_ERROR, "peer_lost",
                  fmt::format("no DaqSample for {:g} s: the plant is gone; stopping", t.qos.step_timeout_s));
       status = 4;
       break;
     }
-    if (!done) ws.wait(DDS_MSECS(50));
+    ws.wait(DDS_MSECS(50));
   }
   if (foreign > 0) {
     node.event(marths_SEVERITY_WARNING, "foreign_sample",
