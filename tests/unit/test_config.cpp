@@ -254,6 +254,46 @@ TEST(Config, UdpFieldsAreCheckedByName) {
   EXPECT_NE(e.find("plant.udp.target"), std::string::npos) << e;
 }
 
+TEST(Config, ReferenceInstrumentAndCalibrationSections) {
+  // The emulated instrument: off in a test, on in a calibration pass unless switched off.
+  EXPECT_FALSE(load_test(kExample).plant.reference.enabled);
+  const TestDefinition c = load_test(kExample, {"calibration.pass=fit", "plant.reference.rate=250 Hz",
+                                                "plant.reference.translation_accuracy=0.01 mm"});
+  EXPECT_TRUE(c.plant.reference.enabled);
+  EXPECT_DOUBLE_EQ(c.plant.reference.rate_hz, 250.0);
+  EXPECT_DOUBLE_EQ(c.plant.reference.translation_accuracy, 1e-5);
+  EXPECT_EQ(c.calibration.fit_poses, 60);
+  EXPECT_DOUBLE_EQ(c.calibration.settle_s, 1.5);
+  EXPECT_FALSE(load_test(kExample, {"calibration.pass=fit", "plant.reference.enabled=false"}).plant.reference.enabled);
+  // A real-time target has no true pose; a udp calibration's reference is marths-instrument.
+  std::string e = error_of(kUdpExample, {"plant.reference.enabled=true"});
+  EXPECT_NE(e.find("plant.reference: applies to the emulator"), std::string::npos) << e;
+  EXPECT_FALSE(load_test(kUdpExample, {"calibration.pass=fit"}).plant.reference.enabled);
+  e = error_of(kAxisExample, {"plant.reference.enabled=true"});
+  EXPECT_NE(e.find("plant.reference: applies to plant.model lbcb"), std::string::npos) << e;
+  e = error_of(kAxisExample, {"calibration.pass=fit"});
+  EXPECT_NE(e.find("calibration.pass"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.reference.rate=0 Hz"});
+  EXPECT_NE(e.find("plant.reference.rate"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.reference.rate=10 kHz"});
+  EXPECT_NE(e.find("plant.reference.rate"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.reference.translation_accuracy=nan mm"});
+  EXPECT_NE(e.find("plant.reference.translation_accuracy"), std::string::npos) << e;
+  e = error_of(kExample, {"plant.reference.instrument=" + std::string(40, 'k')});
+  EXPECT_NE(e.find("plant.reference.instrument: must be 1 to 31 characters"), std::string::npos) << e;
+  e = error_of(kExample, {"calibration.pass=sideways"});
+  EXPECT_NE(e.find("calibration.pass"), std::string::npos) << e;
+  e = error_of(kExample, {"calibration.settle=1 ms"});
+  EXPECT_NE(e.find("calibration.settle"), std::string::npos) << e;
+  EXPECT_NE(e.find("calibration.scans 8"), std::string::npos) << e;
+  e = error_of(kExample, {"calibration.fit_poses=0"});
+  EXPECT_NE(e.find("calibration.fit_poses"), std::string::npos) << e;
+  e = error_of(kExample, {"instrument.log=/nonexistent/k600.csv"});
+  EXPECT_NE(e.find("instrument.log"), std::string::npos) << e;
+  e = error_of(kExample, {"instrument.rotation_accuracy=0 deg"});
+  EXPECT_NE(e.find("instrument.rotation_accuracy"), std::string::npos) << e;
+}
+
 TEST(Config, UdpWatchdogDefaultsToAFewTicks) {
   TempYaml y(minimal("rates: {simulation: 1024 Hz, control: 2048 Hz}\n"
                      "plant: {model: udp, udp: {target: '127.0.0.1:5000', local_port: 5001, kinematics: axis}}\n"));
