@@ -13,6 +13,8 @@
 #include <regex>
 #include <sstream>
 
+#include <hdf5.h>
+
 #include "services/recorder/record_reader.hpp"
 
 namespace {
@@ -228,6 +230,26 @@ void write_instrument_log(const std::filesystem::path& record, const std::filesy
   }
 }
 
+// Overwrites one value of row `row` of /ReferencePose/`column` in a record.
+template <typename T>
+void poke(const std::filesystem::path& record, const std::string& column, hsize_t row, hsize_t col, T value,
+          hid_t mem_type) {
+  const hid_t f = H5Fopen(record.string().c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(f, 0) << record;
+  const hid_t d = H5Dopen2(f, ("ReferencePose/" + column).c_str(), H5P_DEFAULT);
+  ASSERT_GE(d, 0) << column;
+  const hid_t space = H5Dget_space(d);
+  const int rank = H5Sget_simple_extent_ndims(space);
+  const hsize_t start[2] = {row, col}, count[2] = {1, 1};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  const hid_t mem = H5Screate_simple(rank, count, nullptr);
+  EXPECT_GE(H5Dwrite(d, mem_type, mem, space, H5P_DEFAULT, &value), 0) << column;
+  H5Sclose(mem);
+  H5Sclose(space);
+  H5Dclose(d);
+  H5Fclose(f);
+}
+
 TEST(EndToEnd, CalibrateOverDdsThenFromAnInstrumentLogThenRun) {
   // Paper 3.3 ii through the operator's command: the pattern runs through
   // the loop over DDS (marths-excite, controller, plant, recorder), the fit
@@ -241,6 +263,34 @@ TEST(EndToEnd, CalibrateOverDdsThenFromAnInstrumentLogThenRun) {
   EXPECT_EQ(s1["passes"]["fit"]["reference_refused"].get<int>(), 0);
   EXPECT_EQ(s1["passes"]["fit"]["instruments"].get<std::string>().rfind("k600-emulated", 0), 0u) << o1;
   EXPECT_NE(o1.find("after   command"), std::string::npos) << o1;
+
+  // ReferencePose rows with bad fields are refused by the fit, counted,
+  // never used: the first calibration's records with three rows spoiled
+  // (another definition's hash and a pose 5 mm off, a non-finite pose, no
+  // accuracy), fitted again offline (--refit).
+  {
+    const auto tampered = out / "tampered";
+    std::filesystem::copy(out / "emulated", tampered, std::filesystem::copy_options::recursive);
+    const auto rec = tampered / "fit" / "record.mat";
+    const hsize_t rows = marths::recorder::RecordReader(rec).rows("ReferencePose", "time");
+    ASSERT_GT(rows, 1000u);
+    const auto hash = marths::recorder::RecordReader(rec).u64("ReferencePose", "test_hash");
+    const auto pose = marths::recorder::RecordReader(rec).doubles("ReferencePose", "pose", 6);
+    poke<std::uint64_t>(rec, "test_hash", rows / 3, 0, hash[rows / 3] ^ 1u, H5T_NATIVE_UINT64);
+    poke<double>(rec, "pose", rows / 3, 0, pose[6 * (rows / 3)] + 5e-3, H5T_NATIVE_DOUBLE);
+    poke<double>(rec, "pose", rows / 2, 2, std::nan(""), H5T_NATIVE_DOUBLE);
+    poke<double>(rec, "accuracy_translation", 2 * rows / 3, 0, 0.0, H5T_NATIVE_DOUBLE);
+    std::string o;
+    ASSERT_EQ(calibrate("--out " + tampered.string() + " --refit", &o), 0) << o;
+    const auto st = nlohmann::json::parse(read_file(tampered / "summary.json"));
+    EXPECT_EQ(st["passes"]["fit"]["reference_refused"].get<int>(), 3) << o;
+    EXPECT_EQ(st["passes"]["fit"]["reference_samples"].get<int>(),
+              s1["passes"]["fit"]["reference_samples"].get<int>() - 3) << o;
+    EXPECT_NE(o.find("1 ReferencePose sample(s) refused: of another test definition"), std::string::npos) << o;
+    EXPECT_NE(o.find("1 ReferencePose sample(s) refused: pose not finite"), std::string::npos) << o;
+    EXPECT_NE(o.find("1 ReferencePose sample(s) refused: accuracy not finite and > 0"), std::string::npos) << o;
+    expect_paper_bounds(st, o);
+  }
 
   // The same box with a rig's instrument instead: the emulator's reference
   // off, the poses of the first calibration's records exported as the
