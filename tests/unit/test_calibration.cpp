@@ -260,5 +260,87 @@ TEST(CalibrationPattern, StaysWithinRangeAndStrokes) {
   EXPECT_THROW(random_pattern(5, range, 3, kin, cap, 0.0), std::runtime_error);
 }
 
+TEST(CalibrationPattern, PathHoldsEachPoseAndEndsAtRest) {
+  const TestDefinition t = load_test(std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml",
+                                     {"calibration.fit_poses=4", "calibration.validation_poses=2",
+                                      "calibration.ramp=0.25", "calibration.settle=0.5"});
+  const PassPoses p = pass_poses(t, "fit");
+  ASSERT_EQ(p.poses.size(), 6u);
+  EXPECT_EQ(p.validation_count, 2);
+  // The validation pass's poses are the fit pass's first ones.
+  const PassPoses v = pass_poses(t, "validation");
+  ASSERT_EQ(v.poses.size(), 2u);
+  EXPECT_EQ(v.poses[1], p.poses[1]);
+  EXPECT_THROW(pass_poses(t, "none"), ConfigError);
+  const QuasiStaticPath path = quasi_static_path(p.poses, t);
+  const auto& x = path.path.x;
+  ASSERT_EQ(path.windows.size(), 6u);
+  EXPECT_EQ(x.front(), Vec6{});
+  EXPECT_EQ(x.back(), Vec6{});
+  EXPECT_EQ(x.size(), 1u + 7u * (256u + 512u));  // six poses and the way back, ramp + hold each
+  for (std::size_t k = 0; k < path.windows.size(); ++k) {
+    const PoseWindow& w = path.windows[k];
+    EXPECT_EQ(w.target, p.poses[k]);
+    for (std::uint64_t s = w.hold_start; s <= w.hold_end; ++s) ASSERT_EQ(x[s], w.target) << k << " " << s;
+    // The scan window: the last 8 control ticks of the hold, a margin before its end.
+    EXPECT_NEAR(w.scan_end_s - w.scan_start_s, 8.0 / 4096.0, 1e-12);
+    EXPECT_LT(w.scan_end_s, static_cast<double>(w.hold_end) / 1024.0);
+    EXPECT_GT(w.scan_start_s, static_cast<double>(w.hold_start) / 1024.0 + 0.25);
+  }
+  // The ramp is smooth: velocity is the derivative of the position.
+  for (std::size_t k = 1; k < x.size(); ++k)
+    for (int d = 0; d < 6; ++d)
+      ASSERT_NEAR((x[k][d] - x[k - 1][d]) * 1024.0, 0.5 * (path.path.v[k][d] + path.path.v[k - 1][d]), 2e-4) << k;
+}
+
+TEST(CalibrationSamples, FromTheRecordByTime) {
+  // Two poses held; the DAQ at 4096 Hz, the instrument at 100 Hz.
+  std::vector<PoseWindow> w(2);
+  w[0].target = {0.01, 0, 0, 0, 0, 0};
+  w[0].scan_start_s = 1.0;
+  w[0].scan_end_s = 1.002;
+  w[1].target = {0, 0.01, 0, 0, 0, 0};
+  w[1].scan_start_s = 3.0;
+  w[1].scan_end_s = 3.002;
+  DaqRecord daq;
+  for (int k = 0; k < 4 * 4096; ++k) {
+    const double t = k / 4096.0;
+    daq.time.push_back(t);
+    const double v = t < 2.0 ? 1.0 : 2.0;
+    daq.stroke.push_back({v, 0, 0, 0, 0, 0});
+    daq.force.push_back({0, v, 0, 0, 0, 0});
+    daq.ext.push_back({0, 0, v + (k % 2 ? 1e-3 : -1e-3), 0, 0, 0});  // noise that the average removes
+  }
+  ReferenceRecord ref;
+  for (int k = 0; k < 400; ++k) {
+    ref.time.push_back(k / 100.0);
+    ref.pose.push_back({k / 100.0, 0, 0, 0, 0, 0});  // the pose says when it was taken
+  }
+  std::vector<std::string> problems;
+  const auto s = samples_at(w, daq, ref, 0.5, &problems);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_TRUE(problems.empty());
+  EXPECT_EQ(s[0].target, w[0].target);
+  EXPECT_DOUBLE_EQ(s[0].stroke[0], 1.0);
+  EXPECT_DOUBLE_EQ(s[1].force[1], 2.0);
+  EXPECT_NEAR(s[0].ext[2], 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(s[0].reference[0], 1.0);  // the sample nearest the window's middle
+  EXPECT_DOUBLE_EQ(s[1].reference[0], 3.0);
+  // No instrument sample near the second hold, no scan in the first: both named, left out.
+  ReferenceRecord early;
+  early.time = {1.0};
+  early.pose = {Vec6{}};
+  DaqRecord late = daq;
+  late.time.erase(late.time.begin(), late.time.begin() + 2 * 4096);
+  late.stroke.erase(late.stroke.begin(), late.stroke.begin() + 2 * 4096);
+  late.force.erase(late.force.begin(), late.force.begin() + 2 * 4096);
+  late.ext.erase(late.ext.begin(), late.ext.begin() + 2 * 4096);
+  problems.clear();
+  EXPECT_TRUE(samples_at(w, late, early, 0.5, &problems).empty());
+  ASSERT_EQ(problems.size(), 2u);
+  EXPECT_NE(problems[0].find("pose 0: no DAQ scan"), std::string::npos) << problems[0];
+  EXPECT_NE(problems[1].find("pose 1: no reference sample"), std::string::npos) << problems[1];
+}
+
 }  // namespace
 }  // namespace marths::calibrate

@@ -163,8 +163,9 @@ std::vector<Sample> samples_at(const std::vector<PoseWindow>& windows, const Daq
     const PoseWindow& w = windows[p];
     Sample s;
     s.target = w.target;
-    const auto first = std::lower_bound(di.begin(), di.end(), w.scan_start_s,
-                                        [&](std::size_t k, double v) { return daq.time[k] < v; });
+    // (start, end]: the window's `scans` ticks, not one more.
+    const auto first = std::upper_bound(di.begin(), di.end(), w.scan_start_s,
+                                        [&](double v, std::size_t k) { return v < daq.time[k]; });
     int n = 0;
     for (auto it = first; it != di.end() && daq.time[*it] <= w.scan_end_s; ++it) {
       for (int i = 0; i < 6; ++i) {

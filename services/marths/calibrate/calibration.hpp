@@ -65,7 +65,7 @@ struct ReferenceRecord {
   std::vector<Vec6> pose;
 };
 
-// One Sample per pose window: the DAQ scans inside its scan window averaged,
+// One Sample per pose window: the DAQ scans in its scan window (start, end] averaged,
 // and the reference sample nearest to the window's middle within the second
 // half of the hold. A pose without scans or without a reference sample
 // there is left out and named in `problems` (with its index and times).
