@@ -206,11 +206,17 @@ int calibrate(const CalibrateOptions& o) {
   std::vector<std::string> fit_sets = sets, val_sets = sets;
   if (!o.instrument_log.empty()) {
     // The emulator's own instrument off: the log is the reference.
-    for (auto* s : {&fit_sets, &val_sets})
-      if (t.plant.backend == "emulator") s->push_back("plant.reference.enabled=false");
+    // Without a validation log the emulator's instrument validates.
+    if (t.plant.backend == "emulator") fit_sets.push_back("plant.reference.enabled=false");
     fit_sets.push_back("instrument.log=" + std::filesystem::absolute(o.instrument_log).string());
-    if (!o.validation_log.empty())
+    if (!o.validation_log.empty()) {
+      if (t.plant.backend == "emulator") val_sets.push_back("plant.reference.enabled=false");
       val_sets.push_back("instrument.log=" + std::filesystem::absolute(o.validation_log).string());
+    } else if (t.plant.backend != "emulator") {
+      throw ConfigError(fmt::format("{}: a real-time target has no true pose: the validation pass needs the "
+                                    "instrument's log too (--validation-log)",
+                                    t.file.string()));
+    }
   }
   fmt::print("marths calibrate: {} fitting poses, {} validation poses (seed {}), hold {:g} s, {} scans per pose; "
              "reference {}\n",
