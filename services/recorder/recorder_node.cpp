@@ -121,6 +121,16 @@ TopicTable<marths_Event> event_table(Table& t) {
       .field("message", &S::message);
 }
 
+// A reference instrument's poses (calibration): the emulated LBCB's or marths-instrument's.
+TopicTable<marths_ReferencePose> reference_table(Table& t) {
+  using S = marths_ReferencePose;
+  return TopicTable<S>(t)
+      .field("site", &S::site).field("instrument", &S::instrument).field("seq", &S::seq).field("tick", &S::tick)
+      .field("test_hash", &S::test_hash).field("send_time_ns", &S::send_time_ns).field("time", &S::time)
+      .field("pose", &S::pose).field("accuracy_translation", &S::accuracy_translation)
+      .field("accuracy_rotation", &S::accuracy_rotation);
+}
+
 // The operator's parameters: the values at the start (change_seq 0) and
 // every change (its time, step and tick, the old and new values).
 TopicTable<marths_Parameter> parameter_table(Table& t) {
@@ -262,6 +272,12 @@ int run(int argc, char** argv) {
   Channel<marths_Parameter> parameter{parameter_r, parameter_table(file.table("Parameter")), parameter_stats};
   marths::EndpointStats breakdown_stats;
   Channel<marths_LoopBreakdown> breakdown{breakdown_r, breakdown_table(file.table("LoopBreakdown")), breakdown_stats};
+  // The eighth endpoint of ServiceStatus: its counts are checked against its
+  // publishers' like the loop topics' (below).
+  marths::dds::Topic<marths_ReferencePose> reference_topic(pp, marths::topic::kReferencePose);
+  marths::dds::Reader<marths_ReferencePose> reference_r(pp, reference_topic, q);
+  marths::EndpointStats reference_stats;
+  Channel<marths_ReferencePose> reference{reference_r, reference_table(file.table("ReferencePose")), reference_stats};
   file.flush();
 
   const marths::dds::ReaderBase* readers[7] = {&target_r, &restoring_r, &command_r, &daq_r,
@@ -272,8 +288,11 @@ int run(int argc, char** argv) {
     ws.attach(*readers[i]);
   }
   ws.attach(parameter_r);
-  // LoopBreakdown is not attached (the wait set holds 8): it comes with each
-  // ServiceStatus, whose arrival wakes the loop, and is drained every round.
+  // Not attached (the wait set holds eight), drained every round:
+  // LoopBreakdown comes with each ServiceStatus, whose arrival wakes the
+  // loop; ReferencePose comes while the loop runs, whose samples wake the
+  // recorder every few ms.
+  node.watch(reference_r, reference_stats);
   node.set_progress_unit("Restoring samples recorded");
   node.start_status(0.2);
 
@@ -290,7 +309,8 @@ int run(int argc, char** argv) {
   auto drain = [&]() -> int {
     int n = 0;
     backlog = false;
-    for (int got : {target.drain(kRound), restoring.drain(kRound), command.drain(kRound), daq.drain(kRound)}) {
+    for (int got : {target.drain(kRound), restoring.drain(kRound), command.drain(kRound), daq.drain(kRound),
+                    reference.drain(kRound)}) {
       n += got;
       backlog = backlog || got >= kRound;
     }
@@ -370,10 +390,13 @@ int run(int argc, char** argv) {
       if (!final) provisional.insert(t);
     }
   }
-  const auto& names = kTopics;
+  const char* names[8] = {kTopics[0], kTopics[1], kTopics[2], kTopics[3], kTopics[4], kTopics[5], kTopics[6],
+                          "ReferencePose"};
   std::string line;
-  for (int i = 0; i < 7; ++i) {
-    recorded[names[i]] = stats[i].samples.load();
+  for (int i = 0; i < 8; ++i) {
+    const marths::EndpointStats& st = i < 7 ? stats[i] : reference_stats;
+    if (i == 7 && st.samples.load() == 0 && !published.count(names[i])) continue;  // no instrument in this test
+    recorded[names[i]] = st.samples.load();
     auto it = published.find(names[i]);
     const bool bound = provisional.count(names[i]) > 0;
     line += it != published.end()
