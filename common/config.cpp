@@ -418,7 +418,8 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     // benchmark_sample: the RTHS benchmark's sample controller (phase lead
     // and PI, services/controller/benchmark_sample.hpp); needs no model.
     t.controller.compensation =
-        f.text("compensation", "none", {"none", "feedforward", "ff+fb", "extrapolation", "benchmark_sample"});
+        f.text("compensation", "none",
+               {"none", "feedforward", "ff+fb", "ff+adaptive", "ff+fb+adaptive", "extrapolation", "benchmark_sample"});
     t.controller.derivative_lowpass_hz = f.number("derivative_lowpass", 0.0, "frequency", 0.0, 1e4);
     t.controller.feedforward = f.boolean("feedforward", true);
     t.controller.feedback_gain_scale = f.number("feedback_gain_scale", 1.0, "number", 0.0, 1.0);
@@ -430,6 +431,38 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
              fmt::format("'{}' needs controller.model (marths design's output or marths sysid's model.json)",
                          t.controller.compensation),
              f.raw("compensation"));
+    }
+    // ff+adaptive, ff+fb+adaptive: the feedforward (and the feedback) of
+    // controller.model with, beneath it, each actuator's own correction
+    // learned online (services/controller/adaptive_stroke.hpp).
+    const bool adaptive = t.controller.compensation == "ff+adaptive" || t.controller.compensation == "ff+fb+adaptive";
+    if (f.has("adaptive")) {
+      Fields a = f.sub("adaptive");
+      if (!adaptive) {
+        a.fail(f.field("adaptive"), fmt::format("applies to controller.compensation ff+adaptive or ff+fb+adaptive, not '{}'",
+                                                t.controller.compensation));
+      }
+      auto& ad = t.controller.adaptive;
+      ad.forgetting_s = a.number("forgetting", ad.forgetting_s, "time", 0.0, 3600.0, true);
+      ad.filter_hz = a.number("filter", ad.filter_hz, "frequency", 0.0, 1e4, true);
+      ad.settle_s = a.number("settle", ad.settle_s, "time", 0.0, 60.0);
+      ad.gain_limit = a.number("gain_limit", ad.gain_limit, "number", 0.0, 1.0);
+      ad.lead_limit_s = a.number("lead_limit", ad.lead_limit_s, "time", 0.0, 0.2);
+      ad.lead2_limit_s2 = a.number("lead2_limit", ad.lead2_limit_s2, "number", 0.0, 0.01);
+      ad.gain_rate = a.number("gain_rate", ad.gain_rate, "number", 0.0, 100.0);
+      ad.lead_rate = a.number("lead_rate", ad.lead_rate, "number", 0.0, 10.0);
+      ad.lead2_rate = a.number("lead2_rate", ad.lead2_rate, "number", 0.0, 1.0);
+      ad.min_excitation = a.number("min_excitation", ad.min_excitation, "length", 0.0, 1.0);
+      ad.second_order = a.boolean("second_order", ad.second_order);
+      if (ad.forgetting_s < 10.0 / t.control_rate_hz) {
+        a.fail(a.field("forgetting"), fmt::format("{:g} s is shorter than 10 control ticks ({:g} s)", ad.forgetting_s,
+                                                  10.0 / t.control_rate_hz), a.raw("forgetting"));
+      }
+      if (ad.filter_hz >= 0.45 * t.control_rate_hz) {
+        a.fail(a.field("filter"), fmt::format("{:g} Hz must be below 0.45 of rates.control ({:g} Hz)", ad.filter_hz,
+                                              0.45 * t.control_rate_hz), a.raw("filter"));
+      }
+      a.finish();
     }
     t.controller.calibration = f.path("calibration", base, "", false);
     // Paper 3.1: X actuators 101.6 mm (+-50.8), the others 50.8 mm (+-25.4).

@@ -166,6 +166,17 @@ struct TestDefinition {
     bool slow_down = true;
     double slow_down_at = 1.0;
     double slow_down_time_s = 0.0;  // default: the step's duration / 1.833 (config.cpp)
+    // ff+adaptive, ff+fb+adaptive: the actuator-space adaptation beneath the
+    // Cartesian compensation (services/controller/adaptive_stroke.hpp).
+    struct Adaptive {
+      double forgetting_s = 4.0;     // the estimate's memory
+      double filter_hz = 20.0;       // the regression's low-pass (both sides)
+      double settle_s = 0.25;        // after a freeze, before it adapts again
+      double gain_limit = 0.3, lead_limit_s = 0.02, lead2_limit_s2 = 2e-4;   // |c| per actuator
+      double gain_rate = 0.5, lead_rate = 0.02, lead2_rate = 2e-4;          // |dc/dt|, per second
+      double min_excitation = 2e-5;  // m: below it no estimation
+      bool second_order = true;      // estimate the lead^2 term too
+    } adaptive;
   } controller;
 
   struct Plant {

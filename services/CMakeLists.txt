@@ -74,7 +74,7 @@ marths_warnings(marths_design)
 # design) links them too, to check a design.
 add_library(marths_controller_model controller/compensator.cpp controller/feedback.cpp
   controller/baseline_compensator.cpp controller/controller_loop.cpp controller/parameters.cpp
-  controller/benchmark_sample.cpp)
+  controller/benchmark_sample.cpp controller/adaptive_stroke.cpp)
 target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)

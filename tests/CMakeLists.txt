@@ -41,6 +41,9 @@ target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 # that it allocates nothing; the plant's step likewise. No DDS linked.
 marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
 target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
+# The actuator-space adaptation against known plants, alone and in the loop.
+marths_test(test_adaptive_stroke unit unit/test_adaptive_stroke.cpp)
+target_link_libraries(test_adaptive_stroke PRIVATE marths_controller_model)
 marths_test(test_controller_parameters unit unit/test_controller_parameters.cpp)
 target_link_libraries(test_controller_parameters PRIVATE marths_controller_model)
 marths_test(test_controller_alloc unit unit/test_controller_alloc.cpp unit/alloc_counter.cpp)

@@ -30,7 +30,9 @@ Compensator make_compensator(const std::string& mode, const std::filesystem::pat
   // benchmark_sample forms the command itself (benchmark_sample.hpp).
   if (mode == "none" || mode == "benchmark_sample") return Compensator();
   Compensator c;
-  if (mode == "feedforward" || mode == "ff+fb") {  // ff+fb: the feedback is services/controller/feedback.hpp
+  // ff+fb: the feedback is services/controller/feedback.hpp; the +adaptive
+  // modes add the actuator-space layer (adaptive_stroke.hpp) beneath it.
+  if (mode == "feedforward" || mode == "ff+fb" || mode == "ff+adaptive" || mode == "ff+fb+adaptive") {
     if (model.empty()) throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model", mode));
     const formats::Feedforward ff = formats::read_feedforward(model);
     try {
@@ -47,7 +49,8 @@ Compensator make_compensator(const std::string& mode, const std::filesystem::pat
     return c;
   }
   throw std::runtime_error(
-      fmt::format("controller.compensation '{}' is not one of none, feedforward, ff+fb, extrapolation, benchmark_sample", mode));
+      fmt::format("controller.compensation '{}' is not one of none, feedforward, ff+fb, ff+adaptive, ff+fb+adaptive, "
+                  "extrapolation, benchmark_sample", mode));
 }
 
 }  // namespace marths::controller

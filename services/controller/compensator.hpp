@@ -92,9 +92,17 @@ class Compensator {
       a = af_;
       jerk = jf_;
     }
+    v_last_ = v;
+    a_last_ = a;
     const Vec6 x = x_cmd;
     apply(x, v, a, jerk, x_cmd);
   }
+
+  // The target's velocity and acceleration of the last apply() (a after
+  // the low-pass): the actuator-space adaptation's s' and s''
+  // (adaptive_stroke.hpp) come from them, not from differenced measurements.
+  const Vec6& target_velocity() const noexcept { return v_last_; }
+  const Vec6& target_acceleration() const noexcept { return a_last_; }
 
  private:
   bool active_ = false;
@@ -105,6 +113,7 @@ class Compensator {
   mutable double alpha_ = 1.0;
   mutable int alpha_n_ = 0;
   mutable Vec6 af_{}, jf_{};  // the filtered a and j (the target starts at rest)
+  mutable Vec6 v_last_{}, a_last_{};
 };
 
 // From the test definition's controller.compensation and controller.model

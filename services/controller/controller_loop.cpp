@@ -133,15 +133,22 @@ LoopState::LoopState(const LoopParams& p)
 }
 
 ControllerLoop::ControllerLoop(const LoopParams& p, std::unique_ptr<kinematics::Kinematics> kin,
-                               Compensator comp, Feedback fb, BenchmarkSample sample)
+                               Compensator comp, Feedback fb, BenchmarkSample sample, AdaptiveStroke adaptive)
     : p_(checked(p)),
       dt_(1.0 / p.control_rate_hz),
       kin_(std::move(kin)),
       comp_(std::move(comp)),
       fb_(std::move(fb)),
       sample_(sample),
+      adaptive_(adaptive),
       s_(p) {
   if (!kin_) throw std::invalid_argument("ControllerLoop: no kinematics");
+  if (adaptive_.active() && !comp_.active())
+    throw std::invalid_argument("ControllerLoop: the actuator-space adaptation needs the feedforward (its target's "
+                                "velocity and acceleration)");
+  if (adaptive_.active() && std::abs(adaptive_.params().control_dt - dt_) > 1e-9 * dt_)
+    throw std::invalid_argument(fmt::format("ControllerLoop: the adaptation's tick {:g} s is not the loop's {:g} s",
+                                            adaptive_.params().control_dt, dt_));
 }
 
 Accept ControllerLoop::offer_target(const TargetSample& s) noexcept {
@@ -300,6 +307,10 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
     case LimitCheck::stroke_limit: return halt(Stop::pose_limit, index);
   }
   kin_->inverse(s_.x_cmd, s_.strokes);
+  if (adaptive_.active()) {
+    adapt(target, s_.ff_weight.value());
+    for (int i = 0; i < 6; ++i) s_.strokes[i] += s_.adapt_delta[i];
+  }
   switch (check_strokes(s_.strokes, p_.stroke_limit, index)) {
     case LimitCheck::ok: break;
     case LimitCheck::non_finite: return halt(Stop::non_finite, index);
@@ -328,11 +339,13 @@ Status ControllerLoop::command(TickOutputs& out) noexcept {
   // Advance within the interval at the test's time rate (1 while running,
   // down to 0 while held), or hold its end until the target is there.
   double rate = s_.rate.next();
+  s_.op_rate = rate;
   if (s_.stopping && s_.rate.settled() && rate == 0.0) return halt(Stop::aborted);
   if (s_.pacer) {
     // The late-Target slow-down scales the operator's rate: the same path,
     // only slower; at rest on it, waiting, for max_held_ticks at most.
-    rate *= s_.pacer->next(s_.interp.has_next(), s_.phase);
+    s_.pacer_rate = s_.pacer->next(s_.interp.has_next(), s_.phase);
+    rate *= s_.pacer_rate;
     if (!s_.slowed && s_.pacer->stats().events > 0) {
       s_.slowed = true;
       s_.slow_first_step = s_.k;
@@ -369,6 +382,10 @@ Status ControllerLoop::halt(Stop why, int index) noexcept {
     s_.halt.index = index;
   }
   s_.ramp_started = true;
+  adaptive_.freeze_for_good(why == Stop::done || why == Stop::aborted || why == Stop::peer_lost ||
+                                    why == Stop::late_hold
+                                ? Freeze::stopped
+                                : Freeze::interlock);
   // What the report needs, frozen: the ticks after this go on changing the rest.
   s_.halt.x_cmd = s_.x_cmd;
   s_.halt.strokes = s_.strokes;
@@ -390,6 +407,45 @@ Status ControllerLoop::halt(Stop why, int index) noexcept {
   s_.ramp.start(from, s_.tun.ramp_hold_s, s_.tun.ramp_velocity, s_.tun.ramp_acceleration, dt_, freeze ? Vec6{} : s_.stroke_vel,
                 p_.stroke_limit);
   return Status::halted;
+}
+
+void ControllerLoop::adapt(const Vec6& target, double ff_weight) noexcept {
+  // phi per actuator: the target's stroke, and J v, J a by a central
+  // difference of the inverse kinematics along the target's own v and a
+  // (analytic signals: nothing measured is differenced).
+  constexpr double h = 1e-3;
+  std::array<AdaptiveStroke::Vec3, 6> phi;
+  Vec6 s0{}, sp{}, sm{};
+  kin_->inverse(target, s0);
+  const Vec6* d[2] = {&comp_.target_velocity(), &comp_.target_acceleration()};
+  for (int k = 0; k < 2; ++k) {
+    Vec6 xp = target, xm = target;
+    for (int i = 0; i < 6; ++i) {
+      xp[i] += h * (*d[k])[i];
+      xm[i] -= h * (*d[k])[i];
+    }
+    kin_->inverse(xp, sp);
+    kin_->inverse(xm, sm);
+    for (int i = 0; i < 6; ++i) phi[static_cast<std::size_t>(i)][k + 1] = (sp[i] - sm[i]) / (2.0 * h);
+  }
+  for (int i = 0; i < 6; ++i) phi[static_cast<std::size_t>(i)][0] = s0[i];
+  // The measured strokes (the pose Eq. 5 measures, through the same
+  // kinematics) against the previous tick's target strokes.
+  Vec6 y{}, e{};
+  kin_->inverse(s_.x_meas, y);
+  if (s_.adapt_have_prev)
+    for (int i = 0; i < 6; ++i) e[i] = s_.adapt_target_strokes[i] - y[i];
+  Freeze why = Freeze::none;
+  if (s_.machine.phase != Phase::running || s_.stopping || s_.op_rate != 1.0 || !s_.rate.settled())
+    why = Freeze::hold;
+  else if (!s_.interp.has_next() || s_.pacer_rate != 1.0 || s_.held_ticks > 0)
+    why = Freeze::late_target;
+  else if (ff_weight != 1.0)
+    why = Freeze::feedforward;
+  adaptive_.update(phi, e, why, s_.adapt_delta);
+  for (int i = 0; i < 6; ++i) s_.adapt_delta[i] *= ff_weight;  // the feedforward switched off: the layer too
+  s_.adapt_target_strokes = s0;
+  s_.adapt_have_prev = true;
 }
 
 Refusal ControllerLoop::change(const ParamChange& c, ParamApplied& out) noexcept {

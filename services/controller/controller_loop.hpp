@@ -10,8 +10,10 @@
 //   update: x_cmd = interpolated target (predicted while Target(k+1) is
 //           missing) -> compensator (feedforward) -> + feedback(target of the
 //           previous tick - x_meas) [or, benchmark_sample: PI(G_T target -
-//           x_meas) in place of both] -> pose limit -> inverse kinematics ->
-//           stroke and velocity limits -> the command; then the test's time
+//           x_meas) in place of both] -> pose limit -> inverse kinematics
+//           [-> + each actuator's adaptive correction, the +adaptive modes,
+//           adaptive_stroke.hpp] -> stroke and velocity limits -> the
+//           command; then the test's time
 //           advances at the operator's rate (hold, resume) times the
 //           late-Target slow-down's (LateTargetPacer).
 // A halt (interlock, end of record, abort, late targets, lost peer) starts
@@ -44,6 +46,7 @@
 
 #include "common/config.hpp"
 #include "common/kinematics.hpp"
+#include "services/controller/adaptive_stroke.hpp"
 #include "services/controller/benchmark_sample.hpp"
 #include "services/controller/compensator.hpp"
 #include "services/controller/controller_model.hpp"
@@ -174,6 +177,13 @@ struct LoopState {
   Vec6 ext{};  // the string pots of the last scan read
   Vec6 x_meas{}, r_meas{}, x_cmd{}, strokes{};
   Vec6 fb_target{};  // the previous tick's target: what x_meas of this tick answers
+  // The +adaptive modes: the previous tick's target strokes (what this
+  // tick's measured strokes answer), and the last tick's time-rate factors
+  // (the operator's and the late-Target slow-down's): not one, it freezes.
+  Vec6 adapt_target_strokes{};
+  bool adapt_have_prev = false;
+  double op_rate = 1.0, pacer_rate = 1.0;
+  Vec6 adapt_delta{};  // the correction in this tick's command, per actuator (m)
   std::uint64_t command_tick = 0;  // of the last command (0: none yet)
   Vec6 stroke_cmd{};               // the last command
   Vec6 stroke_vel{}, stroke_speed{};  // its d stroke / dt, and the size of it
@@ -220,13 +230,16 @@ class ControllerLoop {
   // ramp bounds), as the pacer's and the feedback's constructors do.
   // sample: the benchmark's sample controller (controller.compensation
   // benchmark_sample), which then forms the command in place of comp and fb.
+  // adaptive: the actuator-space adaptation (the +adaptive modes), which
+  // needs the compensator's feedforward active.
   ControllerLoop(const LoopParams& p, std::unique_ptr<kinematics::Kinematics> kin, Compensator comp,
-                 Feedback fb, BenchmarkSample sample = {});
+                 Feedback fb, BenchmarkSample sample = {}, AdaptiveStroke adaptive = {});
 
   const LoopParams& params() const noexcept { return p_; }
   const LoopState& state() const noexcept { return s_; }
   const Feedback& feedback() const noexcept { return fb_; }
   const BenchmarkSample& sample() const noexcept { return sample_; }
+  const AdaptiveStroke& adaptive() const noexcept { return adaptive_; }
   const kinematics::Kinematics& kinematics() const noexcept { return *kin_; }
 
   // ---- inputs ----
@@ -294,6 +307,7 @@ class ControllerLoop {
  private:
   Status command(TickOutputs& out) noexcept;
   Status ramp_tick(TickOutputs& out) noexcept;
+  void adapt(const Vec6& target, double ff_weight) noexcept;
   bool ring_has(std::uint64_t step) const noexcept { return s_.ring[step % LoopState::kRing].step == step; }
   const StepTarget& ring_at(std::uint64_t step) const noexcept { return s_.ring[step % LoopState::kRing]; }
 
@@ -303,6 +317,7 @@ class ControllerLoop {
   Compensator comp_;
   Feedback fb_;
   BenchmarkSample sample_;
+  AdaptiveStroke adaptive_;
   LoopState s_;
 };
 

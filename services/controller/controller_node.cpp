@@ -82,6 +82,28 @@ std::unique_ptr<kinematics::Kinematics> make_kinematics(const TestDefinition& t)
       nominal, lbcb::string_pots_along_axes(nominal, t.plant.lbcb.string_pot_offset));
 }
 
+// The +adaptive modes' actuator-space layer (adaptive_stroke.hpp), from
+// controller.adaptive; inactive for the other modes.
+AdaptiveStroke make_adaptive(const TestDefinition& t) {
+  const std::string& m = t.controller.compensation;
+  if (m != "ff+adaptive" && m != "ff+fb+adaptive") return AdaptiveStroke();
+  const auto& c = t.controller.adaptive;
+  AdaptiveParams p;
+  p.control_dt = 1.0 / t.control_rate_hz;
+  p.forgetting_s = c.forgetting_s;
+  p.filter_hz = c.filter_hz;
+  p.settle_s = c.settle_s;
+  p.limit = {c.gain_limit, c.lead_limit_s, c.lead2_limit_s2};
+  p.rate = {c.gain_rate, c.lead_rate, c.lead2_rate};
+  p.min_excitation = c.min_excitation;
+  p.use_second = c.second_order;
+  try {
+    return AdaptiveStroke(p);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(fmt::format("{}: controller.adaptive: {}", t.file.string(), e.what()));
+  }
+}
+
 // Configure: the blocks of the loop from the test definition. Throws naming
 // the file and the offending values.
 ControllerLoop make_loop(const TestDefinition& t, Mode mode) {
@@ -101,7 +123,7 @@ ControllerLoop make_loop(const TestDefinition& t, Mode mode) {
   }
   BenchmarkSample sample = make_benchmark_sample(t.controller.compensation, 1.0 / t.control_rate_hz, driven);
   return ControllerLoop(loop_params(t, mode == Mode::lockstep), std::move(kin), std::move(comp), std::move(fb),
-                        sample);
+                        sample, make_adaptive(t));
 }
 
 Vec6 to_vec(const double (&a)[6]) noexcept {
@@ -299,6 +321,12 @@ class Controller {
       phase_atomic_.store(loop_.phase(), std::memory_order_release);
       halted_.store(true, std::memory_order_release);
     }
+    if (const AdaptiveStroke& a = loop_.adaptive(); a.active()) {
+      adapt_frozen_.store(static_cast<int>(a.frozen()), std::memory_order_relaxed);
+      adapt_step_.store(loop_.state().k, std::memory_order_relaxed);
+      for (std::size_t i = 0; i < 6; ++i)
+        for (int j = 0; j < 3; ++j) adapt_c_[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
+    }
     const LoopState& s = loop_.state();
     if (!s.pacer) return;
     const PacerStats& st = s.pacer->stats();
@@ -308,6 +336,45 @@ class Controller {
     slow_stretch_s_.store(st.stretch_s, std::memory_order_relaxed);
     slow_stopped_s_.store(st.stopped_s, std::memory_order_relaxed);
     slow_min_rate_.store(st.min_rate, std::memory_order_relaxed);
+  }
+
+  // The actuator-space adaptation's coefficients, per actuator: gain (%),
+  // lead (ms), lead^2 (ms^2).
+  std::string adaptation_coefficients() const {
+    std::string g, l, l2;
+    for (std::size_t i = 0; i < 6; ++i) {
+      g += fmt::format("{}{:.2f}", i ? " " : "", 100.0 * adapt_c_[i * 3].load(std::memory_order_relaxed));
+      l += fmt::format("{}{:.3f}", i ? " " : "", 1e3 * adapt_c_[i * 3 + 1].load(std::memory_order_relaxed));
+      l2 += fmt::format("{}{:.3f}", i ? " " : "", 1e6 * adapt_c_[i * 3 + 2].load(std::memory_order_relaxed));
+    }
+    return fmt::format("gain [{}] %, lead [{}] ms, lead^2 [{}] ms^2", g, l, l2);
+  }
+
+  // Status thread (state_mutex_ held): an Event each time the adaptation
+  // freezes (by its reason) or adapts again; the filters' settling after a
+  // freeze is part of the freeze. final: its state at the end, and the log.
+  void report_adaptation(bool final) {
+    const AdaptiveStroke& a = loop_.adaptive();
+    if (!a.active()) return;
+    int f = adapt_frozen_.load(std::memory_order_relaxed);
+    if (f == static_cast<int>(Freeze::settling)) f = adapt_reported_;
+    const std::uint64_t step = adapt_step_.load(std::memory_order_relaxed);
+    if (f != adapt_reported_) {
+      adapt_reported_ = f;
+      node_.event(marths_SEVERITY_INFO, "adaptation",
+                  fmt::format("{} at step {}; {}", describe(static_cast<Freeze>(f)), step, adaptation_coefficients()),
+                  step);
+    }
+    if (!final) return;
+    const std::string first = fmt::format(
+        "first frozen at tick: interlock {}, hold {}, late Target {}, feedforward {}",
+        a.first_frozen(Freeze::interlock), a.first_frozen(Freeze::hold), a.first_frozen(Freeze::late_target),
+        a.first_frozen(Freeze::feedforward));
+    const std::string what = fmt::format("actuator-space adaptation at the end ({}): {}; {} of {} ticks estimated, {} frozen; {}",
+                                         describe(a.frozen()), adaptation_coefficients(), a.updates(), a.ticks(),
+                                         a.frozen_ticks(), first);
+    node_.log(what);
+    node_.event(marths_SEVERITY_INFO, "adaptation_end", what, step);
   }
 
   // A change the status thread posted: applied (or refused) here, between
@@ -668,6 +735,7 @@ class Controller {
     {
       std::lock_guard lock(state_mutex_);  // the status thread reports too
       report_slow_down(true);
+      report_adaptation(true);
     }
     const bool ok = stop_ == Stop::done;
     const std::string reason = report_halt();
@@ -765,6 +833,7 @@ class Controller {
     }
     if (published_phase_ == Phase::armed) return;  // main publishes RUNNING at the start
     report_slow_down(false);
+    report_adaptation(false);
     if (const char* why = refusal_.exchange(nullptr, std::memory_order_acquire)) {
       node_.event(marths_SEVERITY_WARNING, "refused",
                   fmt::format("TestControl {} refused in phase {}: {}",
@@ -835,6 +904,11 @@ class Controller {
   std::atomic<const char*> refusal_{nullptr};
   std::atomic<std::uint64_t> slow_events_{0}, slow_clips_{0}, slow_first_step_{0};
   std::atomic<double> slow_stretch_s_{0.0}, slow_stopped_s_{0.0}, slow_min_rate_{1.0};
+  // The adaptation's state for the status thread (after_tick), and what it reported.
+  std::atomic<int> adapt_frozen_{0};
+  std::atomic<std::uint64_t> adapt_step_{0};
+  std::array<std::atomic<double>, 18> adapt_c_{};
+  int adapt_reported_ = 0;
 
   // The parameter mailbox: the status thread fills the change and posts
   // it; the loop applies it and answers; the status thread publishes.

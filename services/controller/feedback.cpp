@@ -152,8 +152,9 @@ void Feedback::update(const Vec6& e, Vec6& u, double gain, double authority) noe
 }
 
 Feedback make_feedback(const std::string& mode, const std::filesystem::path& model, double control_dt) {
-  if (mode != "ff+fb") return Feedback();
-  if (model.empty()) throw std::runtime_error("controller.compensation ff+fb needs controller.model (marths design --weights)");
+  if (mode != "ff+fb" && mode != "ff+fb+adaptive") return Feedback();
+  if (model.empty())
+    throw std::runtime_error(fmt::format("controller.compensation {} needs controller.model (marths design --weights)", mode));
   const formats::FeedbackGains gains = formats::read_feedback(model);
   try {
     return Feedback(gains, control_dt);
