@@ -172,8 +172,8 @@ struct TestDefinition {
       double forgetting_s = 4.0;     // the estimate's memory
       double filter_hz = 20.0;       // the regression's low-pass (both sides)
       double settle_s = 0.25;        // after a freeze, before it adapts again
-      double gain_limit = 0.3, lead_limit_s = 0.02, lead2_limit_s2 = 2e-4;   // |c| per actuator
-      double gain_rate = 0.5, lead_rate = 0.02, lead2_rate = 2e-4;          // |dc/dt|, per second
+      double gain_limit = 0.3, lead_limit_s = 0.02, lead2_limit_s2 = 2e-5;   // |c| per actuator
+      double gain_rate = 0.5, lead_rate = 0.02, lead2_rate = 2e-5;          // |dc/dt|, per second
       double min_excitation = 2e-5;  // m: below it no estimation
       bool second_order = true;      // estimate the lead^2 term too
     } adaptive;

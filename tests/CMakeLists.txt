@@ -114,6 +114,10 @@ if(benchmark_FOUND)
   add_executable(bench_kinematics bench/bench_kinematics.cpp)
   target_compile_definitions(bench_kinematics PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   target_link_libraries(bench_kinematics PRIVATE marths_lbcb benchmark::benchmark_main)
+  # The +adaptive modes' per-tick cost (BENCHMARKS.md).
+  add_executable(bench_adaptive_stroke bench/bench_adaptive_stroke.cpp)
+  target_compile_definitions(bench_adaptive_stroke PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_link_libraries(bench_adaptive_stroke PRIVATE marths_controller_model marths_lbcb benchmark::benchmark_main)
 endif()
 
 # The numerical substructure at scale: models, elements, integrators.
@@ -254,6 +258,12 @@ marths_py_test(integration/test_dashboard.py Dashboard.test_security_identities 
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
+# The multi-axial case on perturbed plants with the actuator-space adaptation
+# beneath ff+fb: every DOF under 1.5 % on two seeds, the nominal no worse
+# than ff+fb, the adaptation's Events in the record (domains 171-173).
+foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nominal_no_worse_than_ff_fb)
+  marths_py_test(integration/test_multiaxial_adaptive.py MultiaxialAdaptive.test_${name} dds 300)
+endforeach()
 
 # The OpenFresco protocols' decoder against hand-written bytes, the client's
 # units and DOFs, the numerical section; no sockets, no DDS.

@@ -59,9 +59,9 @@ struct AdaptiveParams {
   double settle_s = 0.25;      // after a freeze, before estimation resumes
   double ref_hz = 2.0;         // scales s' and s'' to s's size (conditioning only)
   // |c| bounds: gain (1), lead time (s), lead^2 (s^2).
-  Eigen::Vector3d limit{0.3, 0.02, 2e-4};
+  Eigen::Vector3d limit{0.3, 0.02, 2e-5};
   // |dc/dt| bounds: per second.
-  Eigen::Vector3d rate{0.5, 0.02, 2e-4};
+  Eigen::Vector3d rate{0.5, 0.02, 2e-5};
   double min_excitation = 2e-5;  // m: |phi| (scaled) below it, no estimation
   bool use_second = true;        // estimate c2 (lead^2) too; off: gain and lead only
   // Throws std::invalid_argument naming the offending value.

@@ -339,15 +339,17 @@ class Controller {
   }
 
   // The actuator-space adaptation's coefficients, per actuator: gain (%),
-  // lead (ms), lead^2 (ms^2).
-  std::string adaptation_coefficients() const {
+  // lead (ms), and with lead2 lead^2 (ms^2). An Event's message holds 255
+  // characters: the Events carry gain and lead, the log all three.
+  std::string adaptation_coefficients(bool lead2) const {
     std::string g, l, l2;
     for (std::size_t i = 0; i < 6; ++i) {
       g += fmt::format("{}{:.2f}", i ? " " : "", 100.0 * adapt_c_[i * 3].load(std::memory_order_relaxed));
       l += fmt::format("{}{:.3f}", i ? " " : "", 1e3 * adapt_c_[i * 3 + 1].load(std::memory_order_relaxed));
       l2 += fmt::format("{}{:.3f}", i ? " " : "", 1e6 * adapt_c_[i * 3 + 2].load(std::memory_order_relaxed));
     }
-    return fmt::format("gain [{}] %, lead [{}] ms, lead^2 [{}] ms^2", g, l, l2);
+    return lead2 ? fmt::format("gain [{}] %, lead [{}] ms, lead^2 [{}] ms^2", g, l, l2)
+                 : fmt::format("gain [{}] %, lead [{}] ms", g, l);
   }
 
   // Status thread (state_mutex_ held): an Event each time the adaptation
@@ -362,19 +364,18 @@ class Controller {
     if (f != adapt_reported_) {
       adapt_reported_ = f;
       node_.event(marths_SEVERITY_INFO, "adaptation",
-                  fmt::format("{} at step {}; {}", describe(static_cast<Freeze>(f)), step, adaptation_coefficients()),
+                  fmt::format("{} at step {}; {}", describe(static_cast<Freeze>(f)), step, adaptation_coefficients(false)),
                   step);
     }
     if (!final) return;
-    const std::string first = fmt::format(
-        "first frozen at tick: interlock {}, hold {}, late Target {}, feedforward {}",
-        a.first_frozen(Freeze::interlock), a.first_frozen(Freeze::hold), a.first_frozen(Freeze::late_target),
-        a.first_frozen(Freeze::feedforward));
-    const std::string what = fmt::format("actuator-space adaptation at the end ({}): {}; {} of {} ticks estimated, {} frozen; {}",
-                                         describe(a.frozen()), adaptation_coefficients(), a.updates(), a.ticks(),
-                                         a.frozen_ticks(), first);
-    node_.log(what);
-    node_.event(marths_SEVERITY_INFO, "adaptation_end", what, step);
+    const std::string counts = fmt::format(
+        "{}; {} of {} ticks estimated, {} frozen; first frozen at tick: interlock {}, hold {}, late Target {}, "
+        "feedforward {}, stopped {}",
+        describe(a.frozen()), a.updates(), a.ticks(), a.frozen_ticks(), a.first_frozen(Freeze::interlock),
+        a.first_frozen(Freeze::hold), a.first_frozen(Freeze::late_target), a.first_frozen(Freeze::feedforward),
+        a.first_frozen(Freeze::stopped));
+    node_.log(fmt::format("actuator-space adaptation at the end: {}; {}", adaptation_coefficients(true), counts));
+    node_.event(marths_SEVERITY_INFO, "adaptation_end", counts, step);
   }
 
   // A change the status thread posted: applied (or refused) here, between

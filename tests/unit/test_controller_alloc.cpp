@@ -129,12 +129,15 @@ TEST(ControllerAlloc, BenchmarkSampleAllocatesNothing) {
   EXPECT_TRUE(std::isfinite(acc));
 }
 
-TEST(ControllerAlloc, TickAllocatesNothing) {
+// ff+fb, with or without the actuator-space adaptation beneath it.
+void tick_allocates_nothing(AdaptiveStroke adaptive) {
   const lbcb::Geometry g = lbcb::load_pin_file(std::string(MARTHS_DATA_DIR) + "/lbcb/small_lbcb_pin_positions_in.txt");
   auto owned = std::make_unique<lbcb::LbcbKinematics>(g, lbcb::string_pots_along_axes(g, 0.5));
   const lbcb::LbcbKinematics& kin = *owned;
-  ControllerLoop loop(params(), std::move(owned), feedforward(), feedback());
+  const bool adapts = adaptive.active();
+  ControllerLoop loop(params(), std::move(owned), feedforward(), feedback(), {}, adaptive);
   ASSERT_TRUE(loop.feedback().active());
+  ASSERT_EQ(loop.adaptive().active(), adapts);
 
   // The plant is where it was commanded, seen through the string pots.
   Vec6 stroke{}, pose{};
@@ -197,8 +200,21 @@ TEST(ControllerAlloc, TickAllocatesNothing) {
   EXPECT_GE(loop.state().pacer->stats().events, 1u);
   EXPECT_EQ(loop.phase(), Phase::aborted);
   EXPECT_EQ(stroke, Vec6{});
-  RecordProperty("allocations", std::to_string(t_allocations));
+  testing::Test::RecordProperty("allocations", std::to_string(t_allocations));
   EXPECT_EQ(t_allocations, 0) << "heap allocations in the ticks";
+  if (adapts) {
+    EXPECT_GT(loop.adaptive().updates(), 0u);
+    EXPECT_GT(loop.adaptive().first_frozen(Freeze::hold), 0u);
+    EXPECT_GT(loop.adaptive().first_frozen(Freeze::late_target), 0u);
+  }
+}
+
+TEST(ControllerAlloc, TickAllocatesNothing) { tick_allocates_nothing(AdaptiveStroke()); }
+
+TEST(ControllerAlloc, TickWithTheAdaptationAllocatesNothing) {
+  AdaptiveParams p;
+  p.control_dt = 1.0 / kControlHz;
+  tick_allocates_nothing(AdaptiveStroke(p));
 }
 
 }  // namespace

@@ -1,0 +1,110 @@
+"""The multi-axial case on perturbed plants with the actuator-space adaptation
+beneath ff+fb (controller.compensation ff+fb+adaptive), end to end
+(lockstep, DDS domains 171-173).
+
+deploy/examples/multiaxial-3d.yaml (20 s of record), calibrated, with marths
+design's feedforward and feedback from the calibrated box's model and the
+case's weights, as test_multiaxial_ffb.py runs it. plant.uncertainty.seed 1
+and 2 draw each actuator's servo-valve and leakage (beta1, beta2, a3) and
+the specimen's stiffness: with ff+fb alone ry reaches 2.17 % on seed 1 and
+rz 3.91 % on seed 2 (the differential lag of X1/X2 and of the Z actuators
+becomes a rotation error). Asserted here:
+  - seeds 1 and 2: the run completes without an interlock, and every DOF
+    whose target exceeds 100 x its sensor resolution is under 1.5 % (Eq. 5,
+    scripts/compare_compensation.py's metrics, checked against marths'
+    summary); no DOF's error grows over the record (the last 5 s window is
+    not above the second);
+  - nominal: every DOF at or under today's ff+fb figures
+    (test_multiaxial_ffb.py's measured values);
+  - the record shows the adaptation: an Event when it starts adapting, one
+    when it freezes at the end of the record (the test stopped), and its
+    coefficients and counts at the end (adaptation_end).
+The freezing on an interlock, a hold and a late Target is asserted on the
+loop itself (tests/unit/test_adaptive_stroke.cpp: AdaptiveStrokeInTheLoop).
+qos.lease 5 s: a loaded machine must not end the run by a liveliness timeout.
+"""
+import json
+import os
+import sys
+import unittest
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compensation_testlib import (BIN, CALIBRATED_MODEL as MODEL, CALIBRATION, DOF, SRC,  # noqa: E402
+                                  MULTIAXIAL_EXAMPLE as EXAMPLE, TmpDirTest, compare_module, design, run_lockstep)
+
+WEIGHTS = os.path.join(SRC, "data/models/multiaxial-3d-lqg.yaml")
+GOAL_PCT = 1.5
+# ff+fb on the nominal plant (test_multiaxial_ffb.py, README): the adaptive
+# mode must be no worse on any DOF.
+FFB_NOMINAL_PCT = {"x": 0.247, "y": 0.188, "z": 0.323, "rx": 0.685, "ry": 0.715, "rz": 0.870}
+
+compare = compare_module()
+
+
+class MultiaxialAdaptive(TmpDirTest):
+    tmp_name = "marths_multiaxial_adaptive"
+
+    def run_case(self, domain, seed):
+        ctl = design(self.tmp, "--weights", WEIGHTS, model=MODEL)
+        out = os.path.join(self.tmp, "run")
+        sets = ["controller.compensation=ff+fb+adaptive", f"controller.model={ctl}",
+                f"controller.calibration={CALIBRATION}", "qos.lease=5s"]
+        if seed:
+            sets.append(f"plant.uncertainty.seed={seed}")
+        r = run_lockstep(EXAMPLE, out, domain, sets, timeout=240)
+        self.assertEqual(r.returncode, 0, r.stdout[-3000:] + r.stderr[-3000:])
+        self.assertNotIn("interlock", r.stdout + r.stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps_completed"], s["steps_planned"])
+        self.assertEqual(s["steps_planned"], 20 * 1024 + 1)
+
+        # The record: the adaptation's Events.
+        ev = [e for e in s["events"] if e["code"] in ("adaptation", "adaptation_end")]
+        texts = [e["code"] + ": " + e["message"] for e in ev]
+        print("\n".join(texts), file=sys.stderr)
+        self.assertTrue(any("adapting at step" in t for t in texts), texts)
+        self.assertTrue(any("frozen: the test stopped" in t for t in texts), texts)
+        end = [t for t in texts if t.startswith("adaptation_end")]
+        self.assertEqual(len(end), 1, texts)
+        self.assertIn("ticks estimated", end[0])
+        self.assertIn("interlock 0, hold 0, late Target 0, feedforward 0", end[0])
+        with open(os.path.join(out, "controller.log")) as f:
+            self.assertIn("actuator-space adaptation at the end: gain [", f.read())
+
+        res = compare.resolution(BIN)
+        t, tgt, meas = compare.load(out)
+        m = compare.metrics(t, tgt, meas)
+        pct = {}
+        for i, d in enumerate(DOF):
+            e = m[i]
+            self.assertAlmostEqual(e["rms_error_pct"], s["per_dof"][d]["rms_error_pct"], delta=1e-3)
+            if e["target_peak"] > 100 * res[i]:
+                pct[d] = e["rms_error_pct"]
+            # No growth: the last 5 s window against the second (5-10 s).
+            n = 5 * 1024
+            w = [100 * np.sqrt(np.sum((meas[k:k + n, i] - tgt[k:k + n, i]) ** 2) / np.sum(tgt[k:k + n, i] ** 2))
+                 for k in (n, len(t) - n)]
+            print(f"seed {seed} {d}: RMS {e['rms_error_pct']:.3f} %, 5-10 s {w[0]:.3f} %, last 5 s {w[1]:.3f} %",
+                  file=sys.stderr)
+            self.assertLessEqual(w[1], w[0] * 1.25 + 0.05, d)
+        self.assertEqual(sorted(pct), sorted(DOF), "the boundary should move in all six DOF")
+        return pct
+
+    def test_seed_1_every_dof_under_1_5_pct(self):
+        for d, v in self.run_case(171, 1).items():
+            self.assertLess(v, GOAL_PCT, d)
+
+    def test_seed_2_every_dof_under_1_5_pct(self):
+        for d, v in self.run_case(172, 2).items():
+            self.assertLess(v, GOAL_PCT, d)
+
+    def test_nominal_no_worse_than_ff_fb(self):
+        for d, v in self.run_case(173, 0).items():
+            self.assertLessEqual(v, FFB_NOMINAL_PCT[d], d)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
