@@ -53,6 +53,7 @@ ap.add_argument("--out", default="runs/robustness")
 ap.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
 ap.add_argument("--domain", type=int, default=60, help="first DDS domain (one per concurrent run)")
 ap.add_argument("--set", nargs="*", default=[], dest="sets", help="more --set for every run")
+ap.add_argument("--reuse", action="store_true", help="take a run already in OUT (its summary.json) instead of running it")
 a = ap.parse_args()
 
 spec = importlib.util.spec_from_file_location("compare_compensation", os.path.join(SRC, "scripts/compare_compensation.py"))
@@ -84,7 +85,10 @@ def run(job):
     cmd = [marths, "run", os.path.join(SRC, c["example"]), "--out", out, "--mode", "lockstep", "--no-progress"]
     for s in sets:
         cmd += ["--set", s]
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    if a.reuse and os.path.exists(os.path.join(out, "summary.json")) and os.path.exists(os.path.join(out, "timeseries.csv")):
+        r = subprocess.CompletedProcess(cmd, 0, "", "")
+    else:
+        r = subprocess.run(cmd, capture_output=True, text=True)
     res = {"case": case, "mode": mode, "seed": seed, "out": out, "exit": r.returncode}
     if r.returncode != 0:
         res["error"] = (r.stdout + r.stderr)[-400:]

@@ -359,7 +359,7 @@ class Controller {
     const AdaptiveStroke& a = loop_.adaptive();
     if (!a.active()) return;
     int f = adapt_frozen_.load(std::memory_order_relaxed);
-    if (f == static_cast<int>(Freeze::settling)) f = adapt_reported_;
+    if (f == static_cast<int>(Freeze::settling) && adapt_reported_ >= 0) f = adapt_reported_;
     const std::uint64_t step = adapt_step_.load(std::memory_order_relaxed);
     if (f != adapt_reported_) {
       adapt_reported_ = f;
@@ -909,7 +909,7 @@ class Controller {
   std::atomic<int> adapt_frozen_{0};
   std::atomic<std::uint64_t> adapt_step_{0};
   std::array<std::atomic<double>, 18> adapt_c_{};
-  int adapt_reported_ = 0;
+  int adapt_reported_ = -1;  // none yet: the first report says how it starts
 
   // The parameter mailbox: the status thread fills the change and posts
   // it; the loop applies it and answers; the status thread publishes.

@@ -12,8 +12,8 @@ becomes a rotation error). Asserted here:
   - seeds 1 and 2: the run completes without an interlock, and every DOF
     whose target exceeds 100 x its sensor resolution is under 1.5 % (Eq. 5,
     scripts/compare_compensation.py's metrics, checked against marths'
-    summary); no DOF's error grows over the record (the last 5 s window is
-    not above the second);
+    summary); no DOF's error grows over the record (its RMS in the last 5 s
+    against 5-10 s, and above 20 Hz in the last 2 s against 2-4 s);
   - nominal: every DOF at or under today's ff+fb figures
     (test_multiaxial_ffb.py's measured values);
   - the record shows the adaptation: an Event when it starts adapting, one
@@ -40,7 +40,15 @@ GOAL_PCT = 1.5
 # mode must be no worse on any DOF.
 FFB_NOMINAL_PCT = {"x": 0.247, "y": 0.188, "z": 0.323, "rx": 0.685, "ry": 0.715, "rz": 0.870}
 
+GROWTH_MAX = 1.25
+
 compare = compare_module()
+
+
+def high_band_rms(e, fs=1024.0, f_min=20.0):
+    ef = np.fft.rfft(e - np.mean(e))
+    ef[np.fft.rfftfreq(len(e), 1 / fs) < f_min] = 0
+    return float(np.sqrt(np.mean(np.fft.irfft(ef, len(e)) ** 2)))
 
 
 class MultiaxialAdaptive(TmpDirTest):
@@ -55,9 +63,9 @@ class MultiaxialAdaptive(TmpDirTest):
             sets.append(f"plant.uncertainty.seed={seed}")
         r = run_lockstep(EXAMPLE, out, domain, sets, timeout=240)
         self.assertEqual(r.returncode, 0, r.stdout[-3000:] + r.stderr[-3000:])
-        self.assertNotIn("interlock", r.stdout + r.stderr)
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)
+        self.assertEqual([e for e in s["events"] if e["severity"] in ("error", "fatal")], [])
         self.assertEqual(s["steps_completed"], s["steps_planned"])
         self.assertEqual(s["steps_planned"], 20 * 1024 + 1)
 
@@ -83,13 +91,18 @@ class MultiaxialAdaptive(TmpDirTest):
             self.assertAlmostEqual(e["rms_error_pct"], s["per_dof"][d]["rms_error_pct"], delta=1e-3)
             if e["target_peak"] > 100 * res[i]:
                 pct[d] = e["rms_error_pct"]
-            # No growth: the last 5 s window against the second (5-10 s).
-            n = 5 * 1024
-            w = [100 * np.sqrt(np.sum((meas[k:k + n, i] - tgt[k:k + n, i]) ** 2) / np.sum(tgt[k:k + n, i] ** 2))
-                 for k in (n, len(t) - n)]
-            print(f"seed {seed} {d}: RMS {e['rms_error_pct']:.3f} %, 5-10 s {w[0]:.3f} %, last 5 s {w[1]:.3f} %",
-                  file=sys.stderr)
-            self.assertLessEqual(w[1], w[0] * 1.25 + 0.05, d)
+            # No growth: the error's own RMS (not relative: the motion decays
+            # after the strong part) in the last 5 s against 5-10 s (measured
+            # ratios 0.81-1.05 on seeds 1 and 2), and above 20 Hz (the box's
+            # 59 Hz loop, as test_multiaxial_ffb.py checks it) in the last 2 s
+            # against 2-4 s (measured 0.98-1.04).
+            n, err = 5 * 1024, meas[:, i] - tgt[:, i]
+            w = [float(np.sqrt(np.mean(err[k:k + n] ** 2))) for k in (n, len(t) - n)]
+            hb = [high_band_rms(err[2048:4096]), high_band_rms(err[-2048:])]
+            print(f"seed {seed} {d}: RMS {e['rms_error_pct']:.3f} %; error rms 5-10 s {w[0]:.3g}, last 5 s {w[1]:.3g}; "
+                  f"above 20 Hz 2-4 s {hb[0]:.3g}, last 2 s {hb[1]:.3g} (m, rad)", file=sys.stderr)
+            self.assertLess(w[1], GROWTH_MAX * w[0], d)
+            self.assertLess(hb[1], GROWTH_MAX * hb[0], d)
         self.assertEqual(sorted(pct), sorted(DOF), "the boundary should move in all six DOF")
         return pct
 

@@ -65,6 +65,34 @@ TEST(Config, PaperExampleInSi) {
   EXPECT_NE(t.hash, 0u);
 }
 
+// The +adaptive modes' section: read in SI, refused with another mode, each
+// bad value named by its field.
+TEST(Config, AdaptiveSectionIsCheckedAndNamesTheField) {
+  const std::string model = std::string("controller.model=") + MARTHS_DATA_DIR + "/models/paper-sdof-model.json";
+  const TestDefinition t = load_test(kExample, {"controller.compensation=ff+fb+adaptive", model,
+                                                "controller.adaptive.forgetting=8 s", "controller.adaptive.filter=15 Hz",
+                                                "controller.adaptive.lead_limit=5 ms", "controller.adaptive.second_order=false"});
+  EXPECT_EQ(t.controller.compensation, "ff+fb+adaptive");
+  EXPECT_DOUBLE_EQ(t.controller.adaptive.forgetting_s, 8.0);
+  EXPECT_DOUBLE_EQ(t.controller.adaptive.filter_hz, 15.0);
+  EXPECT_DOUBLE_EQ(t.controller.adaptive.lead_limit_s, 0.005);
+  EXPECT_FALSE(t.controller.adaptive.second_order);
+  EXPECT_DOUBLE_EQ(t.controller.adaptive.gain_limit, 0.3);  // the default
+  std::string e = error_of(kExample, {"controller.compensation=ff+fb", model, "controller.adaptive.filter=15 Hz"});
+  EXPECT_NE(e.find("controller.adaptive"), std::string::npos) << e;
+  EXPECT_NE(e.find("applies to controller.compensation ff+adaptive or ff+fb+adaptive"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.compensation=ff+adaptive", model, "controller.adaptive.filter=3000 Hz"});
+  EXPECT_NE(e.find("controller.adaptive.filter"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.compensation=ff+adaptive", model, "controller.adaptive.gain_limit=2"});
+  EXPECT_NE(e.find("controller.adaptive.gain_limit"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.compensation=ff+adaptive", model, "controller.adaptive.forgetting=0.1 ms"});
+  EXPECT_NE(e.find("controller.adaptive.forgetting"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.compensation=ff+adaptive", model, "controller.adaptive.speed=1"});
+  EXPECT_NE(e.find("controller.adaptive.speed"), std::string::npos) << e;
+  e = error_of(kExample, {"controller.compensation=ff+adaptive"});
+  EXPECT_NE(e.find("needs controller.model"), std::string::npos) << e;
+}
+
 TEST(Config, AxisModelIsPerCartesianDof) {
   const TestDefinition t = load_test(kAxisExample);
   EXPECT_EQ(t.plant.model, "axis");
