@@ -54,6 +54,7 @@ ap.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
 ap.add_argument("--domain", type=int, default=60, help="first DDS domain (one per concurrent run)")
 ap.add_argument("--set", nargs="*", default=[], dest="sets", help="more --set for every run")
 ap.add_argument("--reuse", action="store_true", help="take a run already in OUT (its summary.json) instead of running it")
+ap.add_argument("--only-reuse", action="store_true", help="tables of the runs already in OUT only: run nothing")
 a = ap.parse_args()
 
 spec = importlib.util.spec_from_file_location("compare_compensation", os.path.join(SRC, "scripts/compare_compensation.py"))
@@ -85,8 +86,11 @@ def run(job):
     cmd = [marths, "run", os.path.join(SRC, c["example"]), "--out", out, "--mode", "lockstep", "--no-progress"]
     for s in sets:
         cmd += ["--set", s]
-    if a.reuse and os.path.exists(os.path.join(out, "summary.json")) and os.path.exists(os.path.join(out, "timeseries.csv")):
+    have = os.path.exists(os.path.join(out, "summary.json")) and os.path.exists(os.path.join(out, "timeseries.csv"))
+    if (a.reuse or a.only_reuse) and have:
         r = subprocess.CompletedProcess(cmd, 0, "", "")
+    elif a.only_reuse:
+        return None
     else:
         r = subprocess.run(cmd, capture_output=True, text=True)
     res = {"case": case, "mode": mode, "seed": seed, "out": out, "exit": r.returncode}
@@ -143,6 +147,9 @@ with cf.ThreadPoolExecutor(max_workers=a.jobs) as ex:
         for fut in done:
             free.append(pending.pop(fut))
             r = fut.result()
+            if r is None:  # --only-reuse: not run
+                submit()
+                continue
             results.append(r)
             tag = f"{r['worst'][1]:.3f} % ({r['worst'][0]})" if "worst" in r else f"failed: {r.get('stop', r.get('error', ''))[:120]}"
             print(f"{r['case']} seed {r['seed']} {r['mode']}: {tag}", file=sys.stderr, flush=True)
@@ -160,8 +167,11 @@ for case in a.cases:
         cells = []
         for mode in a.modes:
             r = next((r for r in results if r["case"] == case and r["mode"] == mode and r["seed"] == seed), None)
-            if r is None or "worst" not in r:
-                cells.append("failed" + (f" ({r.get('stop', '')})" if r else ""))
+            if r is None:
+                cells.append("not run")
+                continue
+            if "worst" not in r:
+                cells.append(f"failed ({r.get('stop', '')})")
                 worst_of[mode] = float("inf")
                 continue
             w = r["worst"]

@@ -260,8 +260,9 @@ marths_py_test(integration/test_dashboard.py Dashboard.test_security_identities 
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
 # The multi-axial case on perturbed plants with the actuator-space adaptation
 # beneath ff+fb: every DOF under 1.5 % on two seeds, the nominal no worse
-# than ff+fb, the adaptation's Events in the record (domains 171-173).
-foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nominal_no_worse_than_ff_fb)
+# than ff+fb, the adaptation's Events in the record, an interlock freezing it (domains 171-174).
+foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nominal_no_worse_than_ff_fb
+        an_interlock_freezes_it_and_the_record_shows_it)
   marths_py_test(integration/test_multiaxial_adaptive.py MultiaxialAdaptive.test_${name} dds 300)
 endforeach()
 

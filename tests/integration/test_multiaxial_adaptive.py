@@ -1,6 +1,6 @@
 """The multi-axial case on perturbed plants with the actuator-space adaptation
 beneath ff+fb (controller.compensation ff+fb+adaptive), end to end
-(lockstep, DDS domains 171-173).
+(lockstep, DDS domains 171-174).
 
 deploy/examples/multiaxial-3d.yaml (20 s of record), calibrated, with marths
 design's feedforward and feedback from the calibrated box's model and the
@@ -18,9 +18,12 @@ becomes a rotation error). Asserted here:
     (test_multiaxial_ffb.py's measured values);
   - the record shows the adaptation: an Event when it starts adapting, one
     when it freezes at the end of the record (the test stopped), and its
-    coefficients and counts at the end (adaptation_end).
-The freezing on an interlock, a hold and a late Target is asserted on the
-loop itself (tests/unit/test_adaptive_stroke.cpp: AdaptiveStrokeInTheLoop).
+    coefficients and counts at the end (adaptation_end);
+  - an interlock (the pose limit, 2-3 s into seed 2's record) freezes it: the
+    record's Event says so at the interlock's step, and the coefficients at
+    the end are those of the freeze.
+The freezing on a hold and a late Target (realtime and operator inputs) is
+asserted on the loop itself (tests/unit/test_adaptive_stroke.cpp: AdaptiveStrokeInTheLoop).
 qos.lease 5 s: a loaded machine must not end the run by a liveliness timeout.
 """
 import json
@@ -117,6 +120,41 @@ class MultiaxialAdaptive(TmpDirTest):
     def test_nominal_no_worse_than_ff_fb(self):
         for d, v in self.run_case(173, 0).items():
             self.assertLessEqual(v, FFB_NOMINAL_PCT[d], d)
+
+    def test_an_interlock_freezes_it_and_the_record_shows_it(self):
+        # x's target passes 10 mm between 2 and 3 s of the record: the pose
+        # limit trips there, after the adaptation has started.
+        ctl = design(self.tmp, "--weights", WEIGHTS, model=MODEL)
+        out = os.path.join(self.tmp, "run")
+        r = run_lockstep(EXAMPLE, out, 174, ["controller.compensation=ff+fb+adaptive", f"controller.model={ctl}",
+                                             f"controller.calibration={CALIBRATION}", "qos.lease=5s",
+                                             "plant.uncertainty.seed=2", "test.duration=4 s",
+                                             "controller.pose_limit=[10 mm, 25.4 mm, 25.4 mm, 16 deg, 12 deg, 12 deg]"],
+                         timeout=120)
+        self.assertNotEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        inter = [e for e in s["events"] if e["code"] == "interlock"]
+        self.assertEqual(len(inter), 1, s["events"])
+        self.assertIn("Cartesian command past its limit", inter[0]["message"])
+        ev = [e for e in s["events"] if e["code"] == "adaptation"]
+        print("\n".join(f"{e['step']}: {e['message']}" for e in ev), file=sys.stderr)
+        self.assertTrue(ev[0]["message"].startswith("adapting at step"), ev)
+        frozen = [e for e in ev if e["message"].startswith("frozen: interlock")]
+        self.assertEqual(len(frozen), 1, ev)
+        self.assertGreater(frozen[0]["step"], 2 * 1024)
+        self.assertLessEqual(abs(frozen[0]["step"] - inter[0]["step"]), 2)
+        end = [e for e in s["events"] if e["code"] == "adaptation_end"]
+        self.assertEqual(len(end), 1, s["events"])
+        self.assertTrue(end[0]["message"].startswith("frozen: interlock"), end[0]["message"])
+        self.assertNotIn("first frozen at tick: interlock 0,", end[0]["message"])
+        # The coefficients of the freeze are those at the end: frozen after it.
+        coeffs = frozen[0]["message"].split("; ", 1)[1]
+        with open(os.path.join(out, "controller.log")) as f:
+            last = [l for l in f if "actuator-space adaptation at the end" in l]
+        self.assertEqual(len(last), 1)
+        self.assertIn(coeffs, last[0])
+        self.assertNotIn("gain [0.00 0.00 0.00 0.00 0.00 0.00]", coeffs)
 
 
 if __name__ == "__main__":
