@@ -41,6 +41,9 @@ target_include_directories(test_controller_model PRIVATE ${PROJECT_SOURCE_DIR})
 # that it allocates nothing; the plant's step likewise. No DDS linked.
 marths_test(test_controller_loop unit unit/test_controller_loop.cpp)
 target_link_libraries(test_controller_loop PRIVATE marths_controller_model marths_lbcb)
+# The actuator-space adaptation against known plants, alone and in the loop.
+marths_test(test_adaptive_stroke unit unit/test_adaptive_stroke.cpp)
+target_link_libraries(test_adaptive_stroke PRIVATE marths_controller_model)
 marths_test(test_controller_parameters unit unit/test_controller_parameters.cpp)
 target_link_libraries(test_controller_parameters PRIVATE marths_controller_model)
 marths_test(test_controller_alloc unit unit/test_controller_alloc.cpp unit/alloc_counter.cpp)
@@ -112,6 +115,10 @@ if(benchmark_FOUND)
   add_executable(bench_kinematics bench/bench_kinematics.cpp)
   target_compile_definitions(bench_kinematics PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   target_link_libraries(bench_kinematics PRIVATE marths_lbcb benchmark::benchmark_main)
+  # The +adaptive modes' per-tick cost (BENCHMARKS.md).
+  add_executable(bench_adaptive_stroke bench/bench_adaptive_stroke.cpp)
+  target_compile_definitions(bench_adaptive_stroke PRIVATE MARTHS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_link_libraries(bench_adaptive_stroke PRIVATE marths_controller_model marths_lbcb benchmark::benchmark_main)
 endif()
 
 # The numerical substructure at scale: models, elements, integrators.
@@ -254,6 +261,13 @@ marths_py_test(integration/test_dashboard.py Dashboard.test_token_on_another_add
 # The multi-axial case with ff+fb (the case's weights, a roll-off in the
 # design): stable in lockstep, per-DOF RMS bounds (domain 170).
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
+# The multi-axial case on perturbed plants with the actuator-space adaptation
+# beneath ff+fb: every DOF under 1.5 % on two seeds, the nominal no worse
+# than ff+fb, the adaptation's Events in the record, an interlock freezing it (domains 171-174).
+foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nominal_no_worse_than_ff_fb
+        an_interlock_freezes_it_and_the_record_shows_it)
+  marths_py_test(integration/test_multiaxial_adaptive.py MultiaxialAdaptive.test_${name} dds 300)
+endforeach()
 
 # The OpenFresco protocols' decoder against hand-written bytes, the client's
 # units and DOFs, the numerical section; no sockets, no DDS.
