@@ -289,7 +289,11 @@ class ControllerLoop {
   // limit, then ramp to rest. The first reason is kept.
   Status halt(Stop why, int index = -1) noexcept;
   // Stops the test without a ramp: the plant is gone, or nothing moved yet.
-  void fail(Stop why) noexcept { s_.stop = why; }
+  // The step is kept for the Event, as a halt keeps it.
+  void fail(Stop why) noexcept {
+    s_.stop = why;
+    s_.halt.k = s_.k;
+  }
 
   // ---- outputs ----
   bool halted() const noexcept { return s_.ramp_started; }

@@ -14,6 +14,7 @@ another host (a network namespace):
       well-formed scans to the plant and commands to the rig, from HOST:LOCAL_PORT"""
 import json
 import os
+import re
 import socket
 import struct
 import sys
@@ -119,6 +120,9 @@ def check_rig_killed(tc, out, returncode, output, got, target, plant):
     lost = events(s, "peer_lost", "controller")
     tc.assertTrue(lost, output)
     tc.assertIn("the plant", lost[0]["message"])
+    at = re.search(r"at step (\d+)", lost[0]["message"])
+    if at:  # a lease that expired names the step the test was at
+        tc.assertGreater(int(at.group(1)), 0, lost[0]["message"])
     tc.assertEqual(s["services"]["plant"]["exit_code"], 3, output)
     rec = lib.load_record(os.path.join(out, "record.mat"))
     tc.assertEqual(phases(rec)[-1], "aborted")
