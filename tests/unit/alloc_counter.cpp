@@ -1,15 +1,29 @@
 // The heap allocation counter of the allocation tests: malloc and its kin
 // replaced for the whole test program, counting per thread while asked.
+// Under AddressSanitizer, which owns malloc, its allocation hook counts
+// instead (replacing malloc there breaks ASan's start-up).
 #include "tests/unit/alloc_counter.hpp"
 
 #include <cstddef>
 
+#if defined(__SANITIZE_ADDRESS__)
+#define MARTHS_ALLOC_HOOK 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MARTHS_ALLOC_HOOK 1
+#endif
+#endif
+
+#ifdef MARTHS_ALLOC_HOOK
+#include <sanitizer/allocator_interface.h>
+#else
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
 void* __libc_realloc(void*, std::size_t);
 void* __libc_memalign(std::size_t, std::size_t);
 }
+#endif
 
 namespace marths_test {
 thread_local bool t_counting = false;
@@ -22,6 +36,13 @@ inline void count() {
 }
 }  // namespace
 
+#ifdef MARTHS_ALLOC_HOOK
+namespace {
+void on_malloc(const volatile void*, std::size_t) { count(); }
+void on_free(const volatile void*) {}
+const int kInstalled = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+}  // namespace
+#else
 extern "C" {
 void* malloc(std::size_t n) {
   count();
@@ -51,3 +72,4 @@ int posix_memalign(void** out, std::size_t a, std::size_t n) {
   return 0;
 }
 }
+#endif
