@@ -89,7 +89,9 @@ TEST(TestStateMachine, EveryPhaseAndInputHasAnAnswer) {
     for (int i = 0; i <= static_cast<int>(Input::at_rest); ++i) {
       const Transition t = on(static_cast<Phase>(p), static_cast<Input>(i));
       EXPECT_EQ(t.accepted, t.refusal == nullptr);
-      if (is_final(static_cast<Phase>(p))) EXPECT_FALSE(t.accepted);
+      if (is_final(static_cast<Phase>(p))) {
+        EXPECT_FALSE(t.accepted);
+      }
     }
   }
 }
