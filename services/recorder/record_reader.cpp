@@ -69,8 +69,9 @@ std::vector<T> read_all(hid_t d, hid_t mem_type, std::uint64_t n, std::uint64_t 
 
 }  // namespace
 
-std::vector<double> RecordReader::doubles(const std::string& table, const std::string& column,
-                                          std::size_t width) const {
+template <typename T>
+std::vector<T> RecordReader::numbers(const std::string& table, const std::string& column, std::int64_t type,
+                                     std::uint64_t width) const {
   std::uint64_t n = 0, w = 0;
   const hid_t d = open_dataset(table, column, n, w);
   const std::string where = fmt::format("{}: /{}/{}", path_.string(), table, column);
@@ -78,29 +79,20 @@ std::vector<double> RecordReader::doubles(const std::string& table, const std::s
     H5Dclose(d);
     throw FileError(fmt::format("{}: {} values per row, expected {}", where, w, width));
   }
-  return read_all<double>(d, H5T_NATIVE_DOUBLE, n, w, where);
+  return read_all<T>(d, type, n, w, where);
+}
+
+std::vector<double> RecordReader::doubles(const std::string& table, const std::string& column,
+                                          std::size_t width) const {
+  return numbers<double>(table, column, H5T_NATIVE_DOUBLE, width);
 }
 
 std::vector<std::uint64_t> RecordReader::u64(const std::string& table, const std::string& column) const {
-  std::uint64_t n = 0, w = 0;
-  const hid_t d = open_dataset(table, column, n, w);
-  const std::string where = fmt::format("{}: /{}/{}", path_.string(), table, column);
-  if (w != 1) {
-    H5Dclose(d);
-    throw FileError(fmt::format("{}: {} values per row, expected 1", where, w));
-  }
-  return read_all<std::uint64_t>(d, H5T_NATIVE_UINT64, n, w, where);
+  return numbers<std::uint64_t>(table, column, H5T_NATIVE_UINT64, 1);
 }
 
 std::vector<std::int32_t> RecordReader::i32(const std::string& table, const std::string& column) const {
-  std::uint64_t n = 0, w = 0;
-  const hid_t d = open_dataset(table, column, n, w);
-  const std::string where = fmt::format("{}: /{}/{}", path_.string(), table, column);
-  if (w != 1) {
-    H5Dclose(d);
-    throw FileError(fmt::format("{}: {} values per row, expected 1", where, w));
-  }
-  return read_all<std::int32_t>(d, H5T_NATIVE_INT32, n, w, where);
+  return numbers<std::int32_t>(table, column, H5T_NATIVE_INT32, 1);
 }
 
 std::vector<std::string> RecordReader::text(const std::string& table, const std::string& column) const {

@@ -34,6 +34,10 @@ class RecordReader {
   const std::filesystem::path& path() const noexcept { return path_; }
 
  private:
+  // A numeric column of `width` values per row, of the HDF5 memory type `type`.
+  template <typename T>
+  std::vector<T> numbers(const std::string& table, const std::string& column, std::int64_t type,
+                         std::uint64_t width) const;
   std::int64_t open_dataset(const std::string& table, const std::string& column, std::uint64_t& rows,
                             std::uint64_t& width) const;
   std::filesystem::path path_;
