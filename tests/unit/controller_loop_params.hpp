@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include <gtest/gtest.h>
+
 #include "services/controller/controller_loop.hpp"
 
 namespace marths::controller::test_fixtures {
@@ -23,6 +25,16 @@ inline LoopParams small_box_loop_params(std::uint64_t test_hash, bool lockstep) 
   p.max_held_ticks = 410;
   p.lockstep = lockstep;
   return p;
+}
+
+// Peers ready, start, the first Target committed, the loop begun: where
+// every loop test's first tick starts.
+inline void start_loop(ControllerLoop& loop, const TargetSample& first) {
+  ASSERT_TRUE(loop.apply(Input::peers_ready).accepted);
+  ASSERT_TRUE(loop.apply(Input::start).accepted);
+  ASSERT_EQ(loop.offer_target(first), Accept::ok);
+  loop.commit_targets();
+  loop.begin();
 }
 
 }  // namespace marths::controller::test_fixtures

@@ -252,13 +252,7 @@ struct AdaptiveRig {
     s.test_hash = kHash;
     return s;
   }
-  void start() {
-    ASSERT_TRUE(loop.apply(Input::peers_ready).accepted);
-    ASSERT_TRUE(loop.apply(Input::start).accepted);
-    ASSERT_EQ(loop.offer_target(target(0)), Accept::ok);
-    loop.commit_targets();
-    loop.begin();
-  }
+  void start() { test_fixtures::start_loop(loop, target(0)); }
   Status tick() {
     DaqScan s;
     s.tick = ++scan_tick;

@@ -62,13 +62,7 @@ struct Rig {
   std::uint64_t command_tick = 0, scan_tick = 0;
   std::vector<Vec6> commands, targets;
 
-  void start() {
-    ASSERT_TRUE(loop.apply(Input::peers_ready).accepted);
-    ASSERT_TRUE(loop.apply(Input::start).accepted);
-    ASSERT_EQ(loop.offer_target(sine(0)), Accept::ok);
-    loop.commit_targets();
-    loop.begin();
-  }
+  void start() { test_fixtures::start_loop(loop, sine(0)); }
   Status tick() {
     DaqScan s;
     s.tick = ++scan_tick;
