@@ -247,7 +247,8 @@ target_link_libraries(test_baseline_compensator PRIVATE marths_design marths_con
 # feedforward end to end (domain 120).
 marths_py_test(integration/test_multiaxial.py Multiaxial.test_feedforward_every_dof_under_1_5_pct dds 200)
 # The controller's tunable parameters changed while a lockstep ff+fb run of
-# the paper example goes on (marths ctl get|set; domain 191).
+# the paper example goes on (marths ctl get|set; domain 191), beside its
+# twin without the change (domain 220).
 marths_py_test(integration/test_parameters.py Parameters.test_change_while_running dds 400)
 # The operator station in headless Chromium during a lockstep ff+fb run
 # (marths run --dashboard; domain 193); the screenshot is kept in
