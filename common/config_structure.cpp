@@ -10,9 +10,9 @@
 
 namespace marths {
 
-const TestDefinition::Structure::Interface* TestDefinition::Structure::interface_of_site(int site) const {
+const TestDefinition::Structure::Interface* TestDefinition::Structure::interface_of_site(int site_id) const {
   for (const Interface& i : interfaces)
-    if (i.site == site) return &i;
+    if (i.site == site_id) return &i;
   return nullptr;
 }
 

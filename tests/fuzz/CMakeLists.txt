@@ -32,6 +32,7 @@ marths_fuzz(matrix_market marths_numsub_model)
 marths_fuzz(model_json marths_core)
 marths_fuzz(controller_file marths_controller_model)
 marths_fuzz(hosts marths_dds SOURCES ${PROJECT_SOURCE_DIR}/services/marths/hosts.cpp)
+marths_fuzz(instrument_log marths_instrument_log)
 
 # What a service does with a received DDS sample (any bytes in its fields).
 marths_fuzz(controller_samples marths_controller_model marths_lbcb)

@@ -1,16 +1,20 @@
 // The controller's handling of received samples (Target from numsub,
-// DaqSample from the plant, TestControl from the operator), through the
+// DaqSample from the plant, TestControl and ParameterRequest from the
+// operator), through the
 // loop's own block (services/controller/controller_loop) as the node drives
 // it in realtime and in lockstep, with the LBCB's kinematics. The input is
 // a script: which sample comes next and any bytes in its fields, between
 // ticks answered by an honest plant and numsub.
 // Handled: whatever arrives, every ActuatorCommand the loop emits is finite,
-// inside controller.stroke_limit and within controller.velocity_limit of the
+// inside controller.stroke_limit and within the velocity limit in force
+// (controller.velocity_limit, or what a ParameterRequest made it) of the
 // previous one (the ramp to rest included): a bad sample stops the test, it
 // never moves the rig past its limits.
 #include <cmath>
+#include <iterator>
 #include <memory>
 #include <numbers>
+#include <string>
 
 #include "common/lbcb_geometry.hpp"
 #include "common/lbcb_kinematics.hpp"
@@ -123,6 +127,21 @@ struct Harness {
     return s;
   }
 
+  // As the node's status thread: a request names a parameter (one of the
+  // controller's, or any text) and a value; what is one of them and inside
+  // its bounds against the tunables now goes to the loop at a tick boundary.
+  void request_parameter() {
+    const bool known = in.ConsumeBool();
+    const ParamSpec& pick = kParams[in.ConsumeIntegralInRange<std::size_t>(0, std::size(kParams) - 1)];
+    const std::string name = known ? std::string(pick.name) : in.ConsumeRandomLengthString(48);
+    const double value = known && in.ConsumeBool() ? in.ConsumeFloatingPointInRange<double>(pick.min, pick.max)
+                                                   : fuzz::any_double(in, pick.max);
+    const ParamSpec* sp = find_param(name);
+    if (!sp || !check_value(*sp, value, loop.tunables()).empty()) return;
+    ParamApplied applied;
+    (void)loop.change({sp->id, value}, applied);
+  }
+
   // As the node's read_daq: a refused scan is never measured.
   void receive(const DaqScan& s) {
     if (loop.check_scan(s) != Accept::ok) return;
@@ -137,7 +156,7 @@ struct Harness {
       fuzz::require(std::abs(s) <= p.stroke_limit[i] * (1.0 + 1e-12),
                     "stroke command " + std::to_string(s) + " past the stroke limit on actuator " + std::to_string(i));
       const double v = std::abs(s - stroke[i]) * p.control_rate_hz;
-      fuzz::require(v <= p.velocity_limit * (1.0 + 1e-9),
+      fuzz::require(v <= loop.tunables().velocity_limit * (1.0 + 1e-9),
                     "stroke speed " + std::to_string(v) + " m/s past the velocity limit on actuator " + std::to_string(i));
     }
     stroke = out.stroke_cmd;
@@ -181,7 +200,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // or two), so that an input runs in milliseconds.
   for (int event = 0; event < 1000 && h.ticks < 600 && in.remaining_bytes() > 0; ++event) {
     Status st = Status::ok;
-    switch (in.ConsumeIntegralInRange<int>(0, 7)) {
+    switch (in.ConsumeIntegralInRange<int>(0, 8)) {
       case 0:
         h.loop.offer_target(h.fuzzed_target());
         h.loop.commit_targets();
@@ -197,6 +216,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
       case 3:
         st = h.loop.halt(Stop::peer_lost);
+        break;
+      case 5:
+        h.request_parameter();
         break;
       case 4:  // numsub late: ticks without its answer
         for (int i = in.ConsumeIntegralInRange<int>(1, 16); i > 0 && st != Status::at_rest; --i) {
