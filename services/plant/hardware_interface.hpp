@@ -78,6 +78,9 @@ class HardwareInterface {
   // Not real-time: publishes what happened since the last call (faults,
   // refusals, counts) as Events. Called from the status thread and at the end.
   virtual void report(const EventSink& sink) = 0;
+  // The last report, at the end of the test: also what report() holds back
+  // to keep its Events few (counts it publishes at most once a second).
+  virtual void report_final(const EventSink& sink) { report(sink); }
 };
 
 }  // namespace marths::plant

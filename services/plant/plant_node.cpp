@@ -242,11 +242,13 @@ class PlantNode {
 
   // Status thread (and the loop's thread in lockstep, between commands): the
   // hardware's own Events, published by one thread at a time.
-  void report_hardware() {
+  void report_hardware(bool final = false) {
     std::lock_guard lock(hw_report_mutex_);
-    hw_->report([this](int severity, const std::string& code, const std::string& message) {
+    const EventSink sink = [this](int severity, const std::string& code, const std::string& message) {
       node_.event(static_cast<marths_EventSeverity>(severity), code, message, applied_tick_);
-    });
+    };
+    if (final) hw_->report_final(sink);
+    else hw_->report(sink);
   }
 
   // Status thread: what the loop refused or noticed, as Events at once.
@@ -363,7 +365,7 @@ class PlantNode {
     report_hardware();
     node_.stop_status();
     report_refusals();
-    report_hardware();
+    report_hardware(true);
     if (held_ticks_ > 0) {
       node_.event(marths_SEVERITY_INFO, "held_ticks",
                   fmt::format("{} plant ticks held the previous command (no new command in time)", held_ticks_));

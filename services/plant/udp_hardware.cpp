@@ -34,6 +34,8 @@ UdpHardware::UdpHardware(const TestDefinition& t, bool lockstep) : t_(t), lockst
   for (auto& r : refused_) r.store(0);
   for (auto& v : last_slot_) v.store(-1);
   for (auto& v : last_value_) v.store(0.0);
+  for (auto& v : sender_key_) v.store(0);
+  for (auto& v : sender_count_) v.store(0);
 }
 
 UdpHardware::~UdpHardware() = default;
@@ -130,8 +132,22 @@ bool UdpHardware::take_one() noexcept {
   const long n = socket_->receive(rx_, sizeof rx_, from);
   if (n < 0) return false;
   if (!(from == target_)) {
-    intruder_ip_.store(from.addr.sin_addr.s_addr, std::memory_order_relaxed);
-    intruder_port_.store(from.addr.sin_port, std::memory_order_relaxed);
+    const std::uint64_t key = (static_cast<std::uint64_t>(from.addr.sin_addr.s_addr) << 16) | from.addr.sin_port;
+    std::size_t k = 0;
+    while (k < senders_ && sender_key_[k].load(std::memory_order_relaxed) != key) ++k;
+    if (k == senders_) {
+      if (senders_ < kSenders) {
+        sender_key_[k].store(key, std::memory_order_relaxed);  // published by the count's release below
+        ++senders_;
+      } else {
+        k = kSenders;
+      }
+    }
+    if (k == kSenders) {
+      intruder_ip_.store(from.addr.sin_addr.s_addr, std::memory_order_relaxed);
+      intruder_port_.store(from.addr.sin_port, std::memory_order_relaxed);
+    }
+    sender_count_[k].fetch_add(1, std::memory_order_release);
     intruders_.fetch_add(1, std::memory_order_release);
     return true;
   }
@@ -207,17 +223,34 @@ std::uint64_t UdpHardware::refused() const noexcept {
   return n;
 }
 
-void UdpHardware::report(const EventSink& sink) {
-  const std::uint64_t intruders = intruders_.load(std::memory_order_acquire);
-  if (intruders != reported_intruders_) {
-    reported_intruders_ = intruders;
+void UdpHardware::report(const EventSink& sink, std::int64_t now_ns, bool final) {
+  for (std::size_t k = 0; k <= kSenders; ++k) {
+    const std::uint64_t n = sender_count_[k].load(std::memory_order_acquire);
+    SenderReported& r = reported_senders_[k];
+    if (n == r.count) continue;
+    if (r.any && !final && now_ns - r.at_ns < kIntruderEventGapNs) continue;  // held back, counted
     udp::Endpoint from;
-    from.addr.sin_addr.s_addr = intruder_ip_.load(std::memory_order_relaxed);
-    from.addr.sin_port = intruder_port_.load(std::memory_order_relaxed);
+    std::string who;
+    if (k < kSenders) {
+      const std::uint64_t key = sender_key_[k].load(std::memory_order_relaxed);
+      from.addr.sin_addr.s_addr = static_cast<std::uint32_t>(key >> 16);
+      from.addr.sin_port = static_cast<std::uint16_t>(key & 0xffff);
+      who = from.text();
+    } else {
+      from.addr.sin_addr.s_addr = intruder_ip_.load(std::memory_order_relaxed);
+      from.addr.sin_port = intruder_port_.load(std::memory_order_relaxed);
+      who = fmt::format("addresses beyond the first {} (the last {})", kSenders, from.text());
+    }
+    const std::string rule = fmt::format("only the target {} may send to port {}; none was applied",
+                                         t_.plant.udp.target, t_.plant.udp.local_port);
     sink(2, "intruder",
-         fmt::format("{} datagram(s) refused from {} (the last): only the target {} may send to port {}; none was "
-                     "applied",
-                     intruders, from.text(), t_.plant.udp.target, t_.plant.udp.local_port));
+         r.any ? fmt::format("{} more datagram(s) refused from {} in the last {:.3g} s ({} from it in all): {}",
+                             n - r.count, who, static_cast<double>(now_ns - r.at_ns) / 1e9, n, rule)
+               : fmt::format("{} datagram(s) refused from {}: {} (more from it: at most one Event a second)", n, who,
+                             rule));
+    r.count = n;
+    r.at_ns = now_ns;
+    r.any = true;
   }
   for (std::size_t k = 1; k < refused_.size(); ++k) {
     const auto kind = static_cast<udp::Refusal>(k);

@@ -14,7 +14,10 @@
 //              realtime: the newest scan that has come, never waiting
 //
 // Every datagram is checked before use: one from any address but the
-// target's is refused and counted (Event `intruder`); a scan of the wrong
+// target's is refused and counted, each sender apart (Event `intruder`: the
+// first at once, then at most one a second per sender with the count since
+// the last; report() runs every lockstep tick, and a flood must not become
+// a flood of Events); a scan of the wrong
 // size, with a non-finite value, or a command_tick going backwards or ahead
 // of the commands sent is refused and counted (Event `scan_refused`); a
 // nonzero status is the target's own interlock and stops the test (Event
@@ -28,6 +31,7 @@
 #include <atomic>
 #include <memory>
 
+#include "common/clock.hpp"
 #include "common/config.hpp"
 #include "common/udp/layout.hpp"
 #include "common/udp/socket.hpp"
@@ -52,11 +56,18 @@ class UdpHardware final : public HardwareInterface {
   bool faulted() const noexcept override { return fault_.load(std::memory_order_acquire) != Fault::none; }
   bool at_rest() const noexcept override { return at_rest_flag_.load(std::memory_order_acquire); }
   bool scans_after_fault() const noexcept override { return false; }
-  void report(const EventSink& sink) override;
+  void report(const EventSink& sink) override { report(sink, monotonic_ns(), false); }
+  void report_final(const EventSink& sink) override { report(sink, monotonic_ns(), true); }
+  // The same on a given clock (monotonic ns; the rate limit's, for tests);
+  // `final`: nothing held back.
+  void report(const EventSink& sink, std::int64_t now_ns, bool final);
 
   // Counters, for tests and the log.
   std::uint64_t refused() const noexcept;
   std::uint64_t intruders() const noexcept { return intruders_.load(std::memory_order_relaxed); }
+  // Foreign senders told apart; datagrams from more are counted together.
+  static constexpr std::size_t kSenders = 8;
+  static constexpr std::int64_t kIntruderEventGapNs = 1'000'000'000;
 
  private:
   enum class Fault : std::uint8_t { none, watchdog, status };
@@ -95,11 +106,21 @@ class UdpHardware final : public HardwareInterface {
   std::array<std::atomic<double>, 7> last_value_{};
   std::atomic<int> last_refusal_{0};
   std::atomic<std::uint64_t> intruders_{0};
-  std::atomic<std::uint32_t> intruder_ip_{0};
+  std::atomic<std::uint32_t> intruder_ip_{0};  // the last of the senders beyond kSenders
   std::atomic<std::uint16_t> intruder_port_{0};
+  // Per foreign sender (address << 16 | port; slot kSenders: all the others),
+  // claimed by the loop's thread, read by report().
+  std::array<std::atomic<std::uint64_t>, kSenders + 1> sender_key_{};
+  std::array<std::atomic<std::uint64_t>, kSenders + 1> sender_count_{};
+  std::size_t senders_ = 0;  // the loop's thread only
   // Non-real-time side: what report() has published.
   std::array<std::uint64_t, 7> reported_refused_{};
-  std::uint64_t reported_intruders_ = 0;
+  struct SenderReported {
+    std::uint64_t count = 0;
+    std::int64_t at_ns = 0;
+    bool any = false;
+  };
+  std::array<SenderReported, kSenders + 1> reported_senders_{};
   bool reported_fault_ = false, reported_rest_ = false;
 };
 

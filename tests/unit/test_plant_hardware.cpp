@@ -291,6 +291,91 @@ TEST(PlantHardware, UdpRefusesBadScansAndIntrudersAndNamesThem) {
   EXPECT_TRUE(again.list.empty());
 }
 
+TEST(PlantHardware, UdpCountsEveryIntruderDatagramAndRateLimitsItsEventsPerSender) {
+  // report() runs every lockstep tick: a sender flooding the plant's port
+  // gets one Event at once, then at most one a second with the count since.
+  const TestDefinition t = udp_test(25462);
+  FakeTarget target(25462, 25463, Vec6{});
+  target.run([](const udp::Command& c, std::uint8_t* out) { return echo(c, out); });
+  UdpHardware hw(t, true);
+  hw.configure();
+  hw.activate();
+  HardwareScan s;
+  ASSERT_EQ(hw.read(s), HardwareResult::ok);
+  udp::Scan far;
+  far.stroke.fill(0.04);
+  std::uint8_t b[512];
+  const std::size_t n = udp::encode_scan(udp::default_layout(), far, b, sizeof b);
+  udp::Socket a("127.0.0.1", 0), c("127.0.0.1", 0);
+  const std::string a_text = fmt::format("127.0.0.1:{}", a.port()), c_text = fmt::format("127.0.0.1:{}", c.port());
+  const udp::Endpoint plant = udp::make_endpoint("127.0.0.1", 25463);
+  auto send = [&](udp::Socket& from, int count) {
+    for (int k = 0; k < count; ++k) ASSERT_TRUE(from.send(plant, b, n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // queued before the next tick's echo
+  };
+  std::uint64_t tick = 0;
+  auto step = [&] {  // one lockstep tick: its read drains what came before the echo
+    ++tick;
+    ASSERT_EQ(hw.write({tick, command_at(static_cast<int>(tick))}), HardwareResult::ok);
+    ASSERT_EQ(hw.read(s), HardwareResult::ok);
+    EXPECT_EQ(s.stroke, command_at(static_cast<int>(tick))) << "only the target's scans are applied";
+  };
+  auto intruder_events = [&](std::int64_t at_ns, bool final = false) {
+    Events ev;
+    hw.report(ev.sink(), at_ns, final);
+    std::vector<std::string> out;
+    for (const auto& e : ev.list)
+      if (e.first == "intruder") out.push_back(e.second);
+    return out;
+  };
+  const std::int64_t t0 = 1'000'000'000'000;
+  constexpr std::int64_t ms = 1'000'000;
+
+  send(a, 1);
+  step();
+  auto e = intruder_events(t0);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("1 datagram(s) refused from " + a_text), std::string::npos) << e[0];
+  EXPECT_NE(e[0].find("none was applied"), std::string::npos) << e[0];
+
+  // A flood from the same sender over half a second of ticks: counted, no Event.
+  send(a, 40);
+  for (int k = 1; k <= 10; ++k) {
+    step();
+    EXPECT_TRUE(intruder_events(t0 + 50 * k * ms).empty()) << k;
+  }
+  EXPECT_EQ(hw.intruders(), 41u);
+
+  // Another sender is named at once, whatever the first one's limit.
+  send(c, 3);
+  step();
+  e = intruder_events(t0 + 600 * ms);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("3 datagram(s) refused from " + c_text), std::string::npos) << e[0];
+
+  // A second after its first Event, the first sender's count since then.
+  step();
+  e = intruder_events(t0 + 1000 * ms);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("40 more datagram(s) refused from " + a_text + " in the last 1 s (41 from it in all)"),
+            std::string::npos)
+      << e[0];
+  EXPECT_TRUE(intruder_events(t0 + 1500 * ms).empty());
+
+  // The last report holds nothing back.
+  send(a, 2);
+  step();
+  EXPECT_TRUE(intruder_events(t0 + 1600 * ms).empty());
+  e = intruder_events(t0 + 1700 * ms, true);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("2 more datagram(s) refused from " + a_text), std::string::npos) << e[0];
+  EXPECT_NE(e[0].find("(43 from it in all)"), std::string::npos) << e[0];
+  EXPECT_TRUE(intruder_events(t0 + 9000 * ms, true).empty());
+  EXPECT_EQ(hw.intruders(), 46u);
+  EXPECT_EQ(hw.refused(), 0u);
+  EXPECT_FALSE(hw.faulted());
+}
+
 // After a fault: the hold of the last command, then a ramp to rest within
 // the bounds, ticks going on.
 void expect_hold_then_ramp(const TestDefinition& t, const std::vector<udp::Command>& after, const Vec6& last) {
