@@ -57,7 +57,7 @@ marths_warnings(marths-plant)
 # Not a process of the loop: it stands where a lab's Speedgoat or dSPACE
 # target stands, so it runs the plant's emulator, and speaks only UDP.
 add_executable(marths-rig rig/rig_node.cpp)
-target_link_libraries(marths-rig PRIVATE marths_plant_config marths_udp CLI11::CLI11)
+target_link_libraries(marths-rig PRIVATE marths_plant_config marths_udp marths_instrument_log CLI11::CLI11)
 marths_warnings(marths-rig)
 
 # ---- controller ------------------------------------------------------------

@@ -154,4 +154,12 @@ InstrumentLog read_log(const std::filesystem::path& file) {
   return parse_log(ss.str(), file.string());
 }
 
+std::string log_header() { return "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]\n"; }
+
+std::string log_row(double time, const Vec6& pose) {
+  constexpr double deg = 180.0 / M_PI;
+  return fmt::format("{:.9f}, {:.6f}, {:.6f}, {:.6f}, {:.7f}, {:.7f}, {:.7f}\n", time, pose[0] * 1e3, pose[1] * 1e3,
+                     pose[2] * 1e3, pose[3] * deg, pose[4] * deg, pose[5] * deg);
+}
+
 }  // namespace marths::instrument

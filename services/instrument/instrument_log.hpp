@@ -36,4 +36,10 @@ struct InstrumentLog {
 InstrumentLog parse_log(const std::string& text, const std::string& name);
 InstrumentLog read_log(const std::filesystem::path& file);
 
+// A log as this reader reads it, for a writer of one (marths-rig's emulated
+// instrument): the header line and one row, in s, mm and deg, each ending in
+// a newline; the digits are finer than any instrument's accuracy.
+std::string log_header();
+std::string log_row(double time, const Vec6& pose);
+
 }  // namespace marths::instrument

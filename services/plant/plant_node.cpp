@@ -37,6 +37,7 @@
 #include "common/dds/security.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "services/plant/command_check.hpp"
+#include "services/plant/emulated_instrument.hpp"
 #include "services/plant/emulator_hardware.hpp"
 #include "services/plant/hardware_interface.hpp"
 #include "services/plant/udp_hardware.hpp"
@@ -337,11 +338,8 @@ class PlantNode {
   void publish_reference(std::uint64_t tick) noexcept {
     Vec6 q{};
     if (!hw_->true_pose(q)) return;
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    for (int j = 0; j < 6; ++j) {
-      const double acc = j < 3 ? reference_.accuracy_translation : reference_.accuracy_rotation;
-      reference_.pose[j] = q[j] + acc * u(reference_rng_);
-    }
+    const Vec6 r = instrument_reading(q, reference_.accuracy_translation, reference_.accuracy_rotation, reference_rng_);
+    for (int j = 0; j < 6; ++j) reference_.pose[j] = r[j];
     reference_.seq = reference_seq_++;
     reference_.tick = tick;
     reference_.time = static_cast<double>(tick) / t_.control_rate_hz;

@@ -20,13 +20,25 @@
 // what the operator sees. It stops on SIGTERM or SIGINT, or when no command
 // has come for qos.step_timeout after the first (or qos.start_timeout x 3
 // before it).
+// --instrument-log adds the lab's reference instrument beside the target (an
+// emulated K600): it reads the platform's true pose within
+// instrument.translation_accuracy / rotation_accuracy every
+// 1/--instrument-rate of the rig's own samples and logs it (csv, the format
+// marths-instrument and `marths calibrate --refit` read) on its own clock,
+// which reads --instrument-clock at the rig's first sample, whenever the
+// plant's first command comes. The file is written as the rig moves (a
+// thread drains the loop's rows), so it is complete when the rig stops.
 #include <signal.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <random>
+#include <thread>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -37,6 +49,8 @@
 #include "common/rt_loop.hpp"
 #include "common/udp/layout.hpp"
 #include "common/udp/socket.hpp"
+#include "services/instrument/instrument_log.hpp"
+#include "services/plant/emulated_instrument.hpp"
 #include "services/plant/emulator_hardware.hpp"
 
 namespace marths::rig {
@@ -50,6 +64,82 @@ struct Options {
   std::vector<std::string> sets;
   double drill_status = 0.0;
   std::uint64_t drill_at = 0;
+  std::string instrument_log;
+  double instrument_clock = 0.0, instrument_rate = 100.0;
+  std::uint64_t instrument_seed = 7;
+};
+
+// The instrument's log file, written by a thread of its own: the loop puts
+// each reading into a ring (real-time safe, no allocation), the thread
+// formats and appends what has come every 20 ms.
+class InstrumentLogger {
+ public:
+  explicit InstrumentLogger(const std::string& file) : file_(file), ring_(kCapacity) {
+    out_ = std::fopen(file.c_str(), "w");
+    if (out_ == nullptr) throw std::runtime_error(fmt::format("--instrument-log {}: cannot write it", file));
+    std::fputs(("# emulated reference instrument (marths-rig): true pose within its accuracy, on its own clock\n" +
+                instrument::log_header())
+                   .c_str(),
+               out_);
+    std::fflush(out_);
+    thread_ = std::thread([this] { drain_loop(); });
+  }
+  ~InstrumentLogger() { close(); }
+  InstrumentLogger(const InstrumentLogger&) = delete;
+  InstrumentLogger& operator=(const InstrumentLogger&) = delete;
+
+  // Real-time safe: one reading; a full ring drops it and counts it.
+  void add(double time, const Vec6& pose) noexcept {
+    const std::uint64_t h = head_.load(std::memory_order_relaxed);
+    if (h - tail_.load(std::memory_order_acquire) >= kCapacity) {
+      lost_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    ring_[h % kCapacity] = Row{time, pose};
+    head_.store(h + 1, std::memory_order_release);
+  }
+  void close() {
+    if (out_ == nullptr) return;
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+    std::fclose(out_);
+    out_ = nullptr;
+  }
+  std::uint64_t rows() const noexcept { return tail_.load(); }
+  std::uint64_t lost() const noexcept { return lost_.load(); }
+  const std::string& file() const noexcept { return file_; }
+
+ private:
+  struct Row {
+    double time;
+    Vec6 pose;
+  };
+  static constexpr std::uint64_t kCapacity = 1 << 15;
+
+  void drain() {
+    const std::uint64_t h = head_.load(std::memory_order_acquire);
+    std::uint64_t t = tail_.load(std::memory_order_relaxed);
+    for (; t < h; ++t) {
+      const Row& r = ring_[t % kCapacity];
+      std::fputs(instrument::log_row(r.time, r.pose).c_str(), out_);
+      tail_.store(t + 1, std::memory_order_release);
+    }
+    std::fflush(out_);
+  }
+  void drain_loop() {
+    while (!stop_.load()) {
+      drain();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    drain();
+  }
+
+  std::string file_;
+  std::vector<Row> ring_;
+  std::FILE* out_ = nullptr;
+  std::atomic<std::uint64_t> head_{0}, tail_{0}, lost_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 class Rig {
@@ -69,6 +159,23 @@ class Rig {
     hw_->configure();
     hw_->activate();
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / t.control_rate_hz));
+    if (!o.instrument_log.empty()) {
+      Vec6 probe{};
+      if (!hw_->true_pose(probe)) {
+        throw std::runtime_error(fmt::format("--instrument-log: the {} emulator has no true pose to measure (the lbcb "
+                                             "one has)",
+                                             t.plant.model));
+      }
+      if (!(o.instrument_rate > 0.0) || o.instrument_rate > t.control_rate_hz) {
+        throw std::runtime_error(fmt::format("--instrument-rate {:g}: must be > 0 and at most the rig's {:g} Hz",
+                                             o.instrument_rate, t.control_rate_hz));
+      }
+      if (!std::isfinite(o.instrument_clock)) throw std::runtime_error("--instrument-clock: must be finite");
+      instrument_ = std::make_unique<InstrumentLogger>(o.instrument_log);
+      instrument_every_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t.control_rate_hz / o.instrument_rate)));
+      instrument_clock_ = o.instrument_clock;
+      instrument_rng_.seed(o.instrument_seed);
+    }
     first_wait_ns_ = static_cast<std::int64_t>(3.0 * t.qos.start_timeout_s * 1e9);
     idle_ns_ = static_cast<std::int64_t>(t.qos.step_timeout_s * 1e9);
   }
@@ -81,6 +188,7 @@ class Rig {
     // The rest scan, measured once: announced unchanged until the first
     // command, so that a lockstep run does not depend on how long that took.
     (void)hw_->read(scan_);
+    measure();
     if (lockstep_) {
       run_lockstep();
     } else {
@@ -92,6 +200,13 @@ class Rig {
       last_command_ns_ = monotonic_ns();
       loop.run([this](std::uint64_t) noexcept { return tick_realtime(); });
       fmt::print("marths-rig: realtime loop: {} cycles, {} overruns\n", loop.cycles(), loop.overruns());
+    }
+    if (instrument_) {
+      instrument_->close();
+      fmt::print("marths-rig: emulated instrument: {} rows to {} ({} lost); its clock read {:.9f} s at command tick "
+                 "1: the test's time = its clock + {:.9f} s\n",
+                 instrument_->rows(), instrument_->file(), instrument_->lost(), tick1_clock_,
+                 1.0 / t_.control_rate_hz - tick1_clock_);
     }
     fmt::print("marths-rig: {} commands applied (last tick {}), {} refused{}, {} datagram(s) from other addresses{}\n",
                applied_, tick_, refused_,
@@ -125,6 +240,7 @@ class Rig {
       while (receive(c)) {
         apply(c);
         hw_->read(scan_);
+        measure();
         send_scan();
       }
     }
@@ -138,9 +254,14 @@ class Rig {
       held_ = c;
       fresh = true;
     }
-    if (fresh) apply(held_);
-    else (void)hw_->write(plant::HardwareCommand{tick_, strokes_});
+    if (fresh) {
+      apply(held_);
+    } else {
+      (void)hw_->write(plant::HardwareCommand{tick_, strokes_});
+      ++samples_;
+    }
     (void)hw_->read(scan_);
+    measure();
     send_scan();
     const std::int64_t wait = applied_ == 0 ? first_wait_ns_ : idle_ns_;
     return monotonic_ns() - last_command_ns_ <= wait;
@@ -176,8 +297,24 @@ class Rig {
       tick_ = c.tick;
     }
     (void)hw_->write(plant::HardwareCommand{tick_, strokes_});
+    ++samples_;
+    if (c.tick == 1 && !tick1_seen_) {
+      tick1_seen_ = true;
+      tick1_clock_ = instrument_clock_ + static_cast<double>(samples_) / t_.control_rate_hz;
+    }
     ++applied_;
     last_command_ns_ = monotonic_ns();
+  }
+
+  // Real-time safe: the emulated instrument's reading after this sample, on
+  // its own clock (the rig's samples since it started, plus its reading then).
+  void measure() noexcept {
+    if (!instrument_ || samples_ % instrument_every_ != 0) return;
+    Vec6 q{};
+    if (!hw_->true_pose(q)) return;
+    instrument_->add(instrument_clock_ + static_cast<double>(samples_) / t_.control_rate_hz,
+                     plant::instrument_reading(q, t_.instrument.translation_accuracy, t_.instrument.rotation_accuracy,
+                                               instrument_rng_));
   }
 
   void send_scan() noexcept {
@@ -207,6 +344,12 @@ class Rig {
   udp::Command held_{};
   Vec6 strokes_{};
   std::uint64_t tick_ = 0, applied_ = 0, refused_ = 0, intruders_ = 0;
+  std::uint64_t samples_ = 0;  // emulator steps since the start: the rig's own clock
+  std::unique_ptr<InstrumentLogger> instrument_;
+  std::uint64_t instrument_every_ = 1;
+  double instrument_clock_ = 0.0, tick1_clock_ = 0.0;
+  bool tick1_seen_ = false;
+  std::mt19937_64 instrument_rng_;
   udp::Refusal last_refusal_ = udp::Refusal::none;
   udp::Endpoint intruder_{};
   std::uint8_t rx_[2048]{};
@@ -227,6 +370,12 @@ int main(int argc, char** argv) {
   app.add_option("--peer", o.peer, "the plant's host (default: plant.udp.rig_host)");
   app.add_option("--drill-status", o.drill_status, "a drill: report this nonzero status (the target's own interlock)");
   app.add_option("--drill-at", o.drill_at, "a drill: from this command tick on (with --drill-status)");
+  app.add_option("--instrument-log", o.instrument_log,
+                 "an emulated reference instrument beside the rig, logging the true pose within instrument.*_accuracy "
+                 "to this csv on its own clock");
+  app.add_option("--instrument-clock", o.instrument_clock, "its clock's reading at the rig's first sample, s (0)");
+  app.add_option("--instrument-rate", o.instrument_rate, "its rate, Hz (100)");
+  app.add_option("--instrument-seed", o.instrument_seed, "the seed of its errors (7)");
   // marths run passes the services' common options; the rig has no DDS.
   std::string ignored;
   app.add_option("--dds-config", ignored, "ignored: the rig speaks only UDP");

@@ -119,5 +119,17 @@ TEST(InstrumentLog, AMissingFileIsNamed) {
   std::filesystem::remove(f);
 }
 
+TEST(InstrumentLog, WhatAWriterWritesReadsBack) {
+  // marths-rig's emulated instrument writes its log with these.
+  const Vec6 pose{0.0123456789, -0.004, 2.5e-7, 0.1, -0.02, 3e-6};
+  const InstrumentLog log = parse_log(log_header() + log_row(1000.0001220703125, pose) + log_row(1000.01, Vec6{}),
+                                      "rig.csv");
+  ASSERT_EQ(log.time.size(), 2u);
+  EXPECT_NEAR(log.time[0], 1000.0001220703125, 1e-9);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1 nm: finer than 0.02 mm
+  for (int i = 3; i < 6; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1e-7 deg
+  EXPECT_EQ(log.units, "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]");
+}
+
 }  // namespace
 }  // namespace marths::instrument
