@@ -729,7 +729,12 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     if (t.instrument.id.empty() || t.instrument.id.size() > 31) {
       f.fail(f.field("id"), "must be 1 to 31 characters", f.raw("id"));
     }
-    t.instrument.time_offset_s = f.number("time_offset", 0.0, "time", -1e9, 1e9);
+    // `auto`: estimated offline from a pass's record (NaN until then).
+    if (const YAML::Node o = f.raw("time_offset"); o && o.IsScalar() && o.Scalar() == "auto") {
+      t.instrument.time_offset_s = std::nan("");
+    } else {
+      t.instrument.time_offset_s = f.number("time_offset", 0.0, "time", -1e9, 1e9);
+    }
     t.instrument.translation_accuracy = f.number("translation_accuracy", 0.02e-3, "length", 0.0, 0.01, true);
     t.instrument.rotation_accuracy = f.number("rotation_accuracy", 0.02e-3 / 0.15, "angle", 0.0, 0.1, true);
     f.finish();

@@ -296,11 +296,11 @@ struct TestDefinition {
   } calibration;
 
   // A rig's reference instrument (section instrument, optional): with `log`
-  // set, `marths run` starts marths-instrument, which publishes the
-  // instrument's log (csv: time, x, y, z, rx, ry, rz; services/instrument/)
-  // on ReferencePose as the test's time reaches each row's. time_offset is
-  // added to the log's times to put them on the test's clock (s since the
-  // start).
+  // set, `marths run` starts marths-instrument, which publishes the log (csv:
+  // time, x, y, z, rx, ry, rz; services/instrument/) on ReferencePose as the
+  // test's time reaches each row's. time_offset is added to the log's times to
+  // put them on the test's clock (s since the start); NaN: `auto`, estimated
+  // offline from a pass's record (marths calibrate --refit, time_match.hpp).
   struct Instrument {
     std::filesystem::path log;
     std::string id = "instrument";

@@ -81,7 +81,7 @@ marths_warnings(marths_controller_model)
 
 # Quasi-static calibration of the LBCB (Ceres), offline; the controller loads its
 # file through common/formats.
-add_library(marths_calibrate marths/calibrate/calibration.cpp)
+add_library(marths_calibrate marths/calibrate/calibration.cpp marths/calibrate/time_match.cpp)
 target_include_directories(marths_calibrate PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_calibrate PUBLIC marths_core marths_excitation marths_lbcb yaml-cpp PRIVATE Ceres::ceres fmt::fmt)
 marths_warnings(marths_calibrate)

@@ -24,6 +24,12 @@ int run(Node& node) {
     throw ConfigError(fmt::format("{}: instrument.log is not set: marths-instrument has no log to publish",
                                   t.file.string()));
   }
+  if (std::isnan(t.instrument.time_offset_s)) {
+    throw ConfigError(fmt::format("{}: instrument.time_offset: 'auto' is estimated offline from a pass's record "
+                                  "(marths calibrate --refit); marths-instrument publishes as the test runs and needs "
+                                  "the offset in seconds",
+                                  t.file.string()));
+  }
   const InstrumentLog log = read_log(t.instrument.log);
   const double offset = t.instrument.time_offset_s;
   std::size_t next = 0;

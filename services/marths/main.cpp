@@ -125,12 +125,19 @@ int main(int argc, char** argv) {
   cal_cmd->add_option("--validation-poses", cal.validation_poses, "poses of the validation pattern (calibration.validation_poses)");
   cal_cmd->add_option("--seed", cal.seed, "seed of the fitting poses (calibration.seed; validation: seed + 1)");
   cal_cmd->add_option("--instrument-log", cal.instrument_log,
-                      "the reference instrument's log (csv) of the fitting pass, published by marths-instrument")
+                      "the reference instrument's log (csv) of the fitting pass: published by marths-instrument as "
+                      "the pass runs, or with --refit matched to its record offline")
       ->check(CLI::ExistingFile);
   cal_cmd->add_option("--validation-log", cal.validation_log,
                       "the instrument's log of the validation pass (with --instrument-log)")
       ->check(CLI::ExistingFile);
-  cal_cmd->add_flag("--refit", cal.refit, "fit and validate again from DIR/fit and DIR/validation, without running the loop");
+  cal_cmd->add_flag("--refit", cal.refit,
+                    "fit (and validate) offline from DIR/fit (and DIR/validation), without running the loop; with "
+                    "--instrument-log (--validation-log) the logs' rows are matched to the records by time");
+  cal_cmd->add_option("--pass", cal.pass,
+                      "run only this pass (fit | validation) through the loop with no instrument on DDS and keep "
+                      "its record in DIR/PASS, for a rig whose instrument logs the poses meanwhile")
+      ->check(CLI::IsMember({"fit", "validation"}));
   cal_cmd->add_option("--dds-config", cal.dds_config, "as for run");
   cal_cmd->add_flag("!--no-progress", cal.progress, "do not print the runs' progress lines");
 

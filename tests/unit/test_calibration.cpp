@@ -1,4 +1,5 @@
 #include "services/marths/calibrate/calibration.hpp"
+#include "services/marths/calibrate/time_match.hpp"
 #include "tests/unit/quasi_static_driver.hpp"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <memory>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -340,6 +342,123 @@ TEST(CalibrationSamples, FromTheRecordByTime) {
   ASSERT_EQ(problems.size(), 2u);
   EXPECT_NE(problems[0].find("pose 0: no DAQ scan"), std::string::npos) << problems[0];
   EXPECT_NE(problems[1].find("pose 1: no reference sample"), std::string::npos) << problems[1];
+}
+
+// A pass of the pattern on the as-built box, recorded as the loop records it
+// (the string pots at every step on the test's clock), and the instrument
+// logging the true pose within its accuracy at 100 Hz on its own clock.
+struct RecordedPass {
+  DaqRecord daq;
+  ReferenceRecord log;
+};
+
+RecordedPass record_pass(const TestDefinition& t, const std::vector<Vec6>& poses, double log_clock_ahead,
+                         double log_from) {
+  const QuasiStaticPath path = quasi_static_path(poses, t);
+  const plant::LbcbPlantParams p = plant::LbcbPlantParams::small_lbcb(kPins, 0.003, 1);
+  plant::LbcbPlant box(p, kDt);
+  const lbcb::Geometry nominal = lbcb::load_pin_file(kPins);
+  const lbcb::LbcbKinematics kin(nominal, lbcb::string_pots_along_axes(nominal));
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  RecordedPass r;
+  auto log_at = [&](double test_time) {
+    if (test_time < log_from) return;
+    Vec6 q = box.pose();
+    for (int j = 0; j < 6; ++j) q[j] += (j < 3 ? 0.02e-3 : 0.02e-3 / 0.15) * u(rng);
+    r.log.time.push_back(test_time + log_clock_ahead);
+    r.log.pose.push_back(q);
+  };
+  // The instrument is on half a second before the first command.
+  for (int k = -50; k < 0; ++k) log_at(k / 100.0);
+  plant::DaqReading d;
+  for (std::size_t k = 0; k < path.path.x.size(); ++k) {
+    Vec6 strokes{};
+    kin.inverse(path.path.x[k], strokes);
+    if (k > 0) box.step(strokes);
+    box.measure(d);
+    const double time = static_cast<double>(k) * kDt;
+    r.daq.time.push_back(time);
+    r.daq.stroke.push_back(d.stroke);
+    r.daq.force.push_back(d.force);
+    r.daq.ext.push_back(d.ext);
+    if (k % 10 == 0) log_at(time);  // about 100 Hz
+  }
+  return r;
+}
+
+TEST(CalibrationTimeMatch, PlacesTheInstrumentsLogOnTheRecordsClock) {
+  const TestDefinition t = load_test(std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml",
+                                     {"calibration.fit_poses=6", "calibration.validation_poses=2",
+                                      "calibration.ramp=0.25", "calibration.settle=0.5"});
+  const std::vector<Vec6> poses = pass_poses(t, "fit").poses;
+  // The instrument's clock reads 1234.5678 s at the test's start.
+  const double ahead = 1234.5678;
+  const RecordedPass pass = record_pass(t, poses, ahead, -1.0);
+  const lbcb::Geometry nominal = lbcb::load_pin_file(kPins);
+  const lbcb::LbcbKinematics kin(nominal, lbcb::string_pots_along_axes(nominal));
+  const TimeMatch m = match_log(pass.daq, pass.log, kin, "record.mat", "k600.csv");
+  std::printf("offset %.6f s (true %.6f), first move %.4f s, coarse %.6f, halves %.6f %.6f, sigma %.3g ms, known to "
+              "%.3g ms, %.4f mm RMS over %zu rows\n",
+              m.offset_s, -ahead, m.first_move_s, m.coarse_offset_s, m.halves_s[0], m.halves_s[1], m.sigma_s * 1e3,
+              m.known_to_s * 1e3, m.rms_residual * 1e3, m.rows);
+  EXPECT_NEAR(m.coarse_offset_s, -ahead, 0.02);  // the first move alone: within two of the log's rows
+  EXPECT_NEAR(m.offset_s, -ahead, 1e-3);          // the whole pass: well within a millisecond
+  EXPECT_LE(std::abs(m.offset_s + ahead), m.known_to_s + 1e-4) << "the stated uncertainty covers the error";
+  EXPECT_LT(m.known_to_s, 2e-3);
+  EXPECT_LT(m.rms_residual, 1e-3);  // the nominal geometry's bias, not a mismatch
+  EXPECT_GT(m.rows, 100u);
+  // Placed on the test's clock, the log gives every pose its reference.
+  std::vector<std::string> problems;
+  const QuasiStaticPath path = quasi_static_path(poses, t);
+  const auto s = samples_at(path.windows, pass.daq, shifted(pass.log, m.offset_s), t.calibration.settle_s, &problems);
+  EXPECT_EQ(s.size(), poses.size());
+  EXPECT_TRUE(problems.empty());
+  EXPECT_DOUBLE_EQ(first_move(pass.daq, "record.mat"), m.first_move_s);
+}
+
+TEST(CalibrationTimeMatch, RefusesALogThatIsNotOfThePass) {
+  const TestDefinition t = load_test(std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml",
+                                     {"calibration.fit_poses=6", "calibration.validation_poses=2",
+                                      "calibration.ramp=0.25", "calibration.settle=0.5"});
+  const std::vector<Vec6> poses = pass_poses(t, "fit").poses;
+  const lbcb::Geometry nominal = lbcb::load_pin_file(kPins);
+  const lbcb::LbcbKinematics kin(nominal, lbcb::string_pots_along_axes(nominal));
+  const RecordedPass pass = record_pass(t, poses, 50.0, -1.0);
+  auto refusal = [&](const DaqRecord& daq, const ReferenceRecord& log) {
+    try {
+      (void)match_log(daq, log, kin, "record.mat", "k600.csv");
+    } catch (const MatchError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  // Started after the rig moved: the first row is at a pose, not at rest.
+  const RecordedPass late = record_pass(t, poses, 50.0, 2.0);
+  EXPECT_NE(refusal(pass.daq, late.log).find("k600.csv: its first row (time 52"), std::string::npos)
+      << refusal(pass.daq, late.log);
+  EXPECT_NE(refusal(pass.daq, late.log).find("must log from before the rig's first move"), std::string::npos);
+  // Another pattern's log (other poses, the same first move): not this pass.
+  const TestDefinition other = load_test(t.file, {"calibration.fit_poses=6", "calibration.validation_poses=2",
+                                                  "calibration.ramp=0.25", "calibration.settle=0.5",
+                                                  "calibration.seed=40"});
+  const RecordedPass wrong = record_pass(other, pass_poses(other, "fit").poses, 50.0, -1.0);
+  const std::string w = refusal(pass.daq, wrong.log);
+  EXPECT_NE(w.find("k600.csv: its poses, as string-pot readings, differ from the record record.mat by"),
+            std::string::npos)
+      << w;
+  EXPECT_NE(w.find("it is not this pass's log"), std::string::npos) << w;
+  // An instrument that never saw the rig move.
+  ReferenceRecord still;
+  for (int k = 0; k < 200; ++k) {
+    still.time.push_back(k / 100.0);
+    still.pose.push_back(Vec6{});
+  }
+  EXPECT_NE(refusal(pass.daq, still).find("never leave rest"), std::string::npos) << refusal(pass.daq, still);
+  // A record in which the rig never moved.
+  DaqRecord parked = pass.daq;
+  for (Vec6& e : parked.ext) e = parked.ext.front();
+  EXPECT_THROW(first_move(parked, "record.mat"), MatchError);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/config.hpp"
 #include "services/instrument/instrument_log.hpp"
 
 namespace marths::instrument {
@@ -129,6 +130,23 @@ TEST(InstrumentLog, WhatAWriterWritesReadsBack) {
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1 nm: finer than 0.02 mm
   for (int i = 3; i < 6; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1e-7 deg
   EXPECT_EQ(log.units, "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]");
+}
+
+TEST(InstrumentLog, TheTimeOffsetIsANumberOrAuto) {
+  const std::string example = std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml";
+  const TestDefinition absent = load_test(example);
+  EXPECT_EQ(absent.instrument.time_offset_s, 0.0);  // the test's start
+  const TestDefinition given = load_test(example, {"instrument.time_offset=-12.5 s"});
+  EXPECT_EQ(given.instrument.time_offset_s, -12.5);
+  const TestDefinition automatic = load_test(example, {"instrument.time_offset=auto"});
+  EXPECT_TRUE(std::isnan(automatic.instrument.time_offset_s));  // estimated offline
+  EXPECT_NE(automatic.hash, absent.hash);
+  try {
+    (void)load_test(example, {"instrument.time_offset=soon"});
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("instrument.time_offset"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
