@@ -248,7 +248,7 @@ calibrate::ReferenceRecord reference_from_log(const Pass& p, const std::filesyst
   if (given) {
     if (std::abs(asked.instrument.time_offset_s - m.offset_s) > tolerance) {
       throw calibrate::MatchError(fmt::format(
-          "{}: instrument.time_offset {:.6g} s puts its rows {:.3g} s away from where they match {} (offset {:.6g} s "
+          "{}: instrument.time_offset {:.6g} s puts its rows {:.6g} s away from where they match {} (offset {:.6f} s "
           "+-{:.2g} ms): more than a quarter of a hold ({:.3g} s); set instrument.time_offset={:.6f} or auto",
           file.string(), asked.instrument.time_offset_s, asked.instrument.time_offset_s - m.offset_s,
           p.record.string(), m.offset_s, m.known_to_s * 1e3, tolerance, m.offset_s));

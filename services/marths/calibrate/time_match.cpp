@@ -206,7 +206,11 @@ TimeMatch match_log(const DaqRecord& daq, const ReferenceRecord& log, const lbcb
     for (int i = 0; i < 6; ++i) speed2 += std::pow((e1[i] - e0[i]) / (2.0 * dt), 2);
   }
   m.sigma_s = speed2 > 0.0 ? std::sqrt(ss / (6.0 * static_cast<double>(m.rows) - 43.0) / speed2) : INFINITY;
-  m.known_to_s = std::max({std::abs(m.halves_s[0] - m.offset_s), std::abs(m.halves_s[1] - m.offset_s), 3.0 * m.sigma_s});
+  // The record tells time in scans: half a scan is as well as the offset
+  // can be known whatever the fit says (the geometry's error beyond first
+  // order also leans the estimate by a fraction of a scan).
+  m.known_to_s = std::max({std::abs(m.halves_s[0] - m.offset_s), std::abs(m.halves_s[1] - m.offset_s), 3.0 * m.sigma_s,
+                           0.5 * dt});
   if (m.rms_residual > kMatchRmsLimit) {
     throw MatchError(fmt::format("{}: its poses, as string-pot readings, differ from the record {} by {:.3g} mm RMS at "
                                  "the best offset {:.6g} s (over {} rows; more than {:g} mm): it is not this pass's log",

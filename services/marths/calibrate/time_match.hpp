@@ -38,7 +38,7 @@ struct TimeMatch {
   double halves_s[2] = {0.0, 0.0};  // from each half of the pass alone
   double sigma_s = 0.0;           // the least squares' standard error
   // How well the offset is known: the largest of the halves' departures
-  // from it and 3 sigma.
+  // from it, 3 sigma and half a DAQ scan.
   double known_to_s = 0.0;
   double rms_residual = 0.0;      // m, readings, log against record, at the offset
   std::size_t rows = 0;           // the log's rows over the pass that were used
