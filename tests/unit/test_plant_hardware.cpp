@@ -234,14 +234,23 @@ TEST(PlantHardware, UdpRefusesAStartAwayFromRest) {
   EXPECT_TRUE(target.commands().empty()) << "nothing was commanded";
 }
 
+// The udp backend in lockstep, started against a target on `port` that
+// echoes each command (the plant on port + 1).
+struct EchoingTarget {
+  explicit EchoingTarget(int port) : t(udp_test(port)), target(port, port + 1, Vec6{}), hw(t, true) {
+    target.run([](const udp::Command& c, std::uint8_t* out) { return echo(c, out); });
+    hw.configure();
+    hw.activate();
+  }
+  const TestDefinition t;
+  FakeTarget target;
+  UdpHardware hw;
+};
+
 TEST(PlantHardware, UdpRefusesBadScansAndIntrudersAndNamesThem) {
-  const TestDefinition t = udp_test(25454);
-  FakeTarget target(25454, 25455, Vec6{});
-  // Each command is answered first by three bad scans, then the good one.
-  target.run([](const udp::Command& c, std::uint8_t* out) { return echo(c, out); });
-  UdpHardware hw(t, true);
-  hw.configure();
-  hw.activate();
+  EchoingTarget rig(25454);
+  FakeTarget& target = rig.target;
+  UdpHardware& hw = rig.hw;
   HardwareScan s;
   ASSERT_EQ(hw.read(s), HardwareResult::ok);
   // Bad scans, sent by the target before it answers tick 1.
@@ -294,12 +303,8 @@ TEST(PlantHardware, UdpRefusesBadScansAndIntrudersAndNamesThem) {
 TEST(PlantHardware, UdpCountsEveryIntruderDatagramAndRateLimitsItsEventsPerSender) {
   // report() runs every lockstep tick: a sender flooding the plant's port
   // gets one Event at once, then at most one a second with the count since.
-  const TestDefinition t = udp_test(25462);
-  FakeTarget target(25462, 25463, Vec6{});
-  target.run([](const udp::Command& c, std::uint8_t* out) { return echo(c, out); });
-  UdpHardware hw(t, true);
-  hw.configure();
-  hw.activate();
+  EchoingTarget rig(25462);
+  UdpHardware& hw = rig.hw;
   HardwareScan s;
   ASSERT_EQ(hw.read(s), HardwareResult::ok);
   udp::Scan far;
