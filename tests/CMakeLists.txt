@@ -70,7 +70,7 @@ target_link_libraries(test_dds_qos PRIVATE marths_dds)
 marths_test(test_end_to_end dds integration/test_end_to_end.cpp)
 target_link_libraries(test_end_to_end PRIVATE nlohmann_json::nlohmann_json marths_recorder_file)
 add_dependencies(test_end_to_end marths marths-numsub marths-controller marths-plant marths-excite marths-recorder
-  marths-instrument)
+  marths-instrument marths-rig)
 
 # The recorder's file and the monitor's arithmetic, without DDS.
 marths_test(test_recorder unit integration/test_recorder.cpp)

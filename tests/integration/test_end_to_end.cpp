@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,10 +28,10 @@ struct Result {
   std::string output;
 };
 
-Result run(const std::string& args) {
-  const std::string cmd = kBin + "/marths run " + args + " 2>&1";
+// A shell command's exit code and output (stdout and stderr).
+Result shell(const std::string& cmd) {
   Result r;
-  FILE* p = popen(cmd.c_str(), "r");
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
   if (!p) return r;
   char buf[4096];
   while (fgets(buf, sizeof buf, p)) r.output += buf;
@@ -38,6 +39,8 @@ Result run(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+Result run(const std::string& args) { return shell(kBin + "/marths run " + args); }
 
 std::string read_file(const std::filesystem::path& p) {
   std::ifstream in(p);
@@ -217,13 +220,9 @@ const std::string kCalibrationSets =
     " --set calibration.ramp=0.3 --set calibration.settle=0.5";
 
 int calibrate(const std::string& args, std::string* output) {
-  const std::string cmd = kBin + "/marths calibrate " + kExample + " " + args + kCalibrationSets + " --no-progress 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  char buf[4096];
-  while (fgets(buf, sizeof buf, p)) *output += buf;
-  const int status = pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const Result r = shell(kBin + "/marths calibrate " + kExample + " " + args + kCalibrationSets + " --no-progress");
+  *output += r.output;
+  return r.exit_code;
 }
 
 // Paper 3.3 ii, asserted on the figures themselves.
@@ -376,6 +375,180 @@ TEST(EndToEnd, CalibrateRefusesABadInstrumentLog) {
             0);
   EXPECT_NE(o.find((out / "bad.csv").string() + ":3: column 3 (y): 'nan' is not finite"), std::string::npos) << o;
   EXPECT_FALSE(std::filesystem::exists(out / "cal" / "calibration.yaml"));
+  std::filesystem::remove_all(out);
+}
+
+// ---- a rig whose instrument only logs ------------------------------------
+// The box behind plant.model udp is marths-rig, started by the test for each
+// pass as a lab's target would be, with its emulated K600 beside it: the
+// true pose within the instrument's accuracy, logged to a csv on its own
+// clock (which this test sets far from the test's) while the rig moves. The
+// passes run with no instrument on DDS; the fit and the validation are done
+// afterwards from the records and the logs.
+const std::string kUdpExample = std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof-udp.yaml";
+const std::string kRigSets =
+    " --set plant.udp.target=127.0.0.1:25470 --set plant.udp.local_port=25471 --set plant.udp.start_rig=false";
+// One domain for its runs, one after another: that of
+// CalibrateRefusesABadInstrumentLog, which refuses before any DDS starts
+// (test.domain_id is 0..230: Cyclone's default ports).
+constexpr int kRigDomain = 208;
+const std::string kPatternSets =
+    " --set calibration.fit_poses=20 --set calibration.validation_poses=8 --set calibration.ramp=0.3"
+    " --set calibration.settle=0.5";
+
+// marths-rig in the background (its output to `log`), its instrument
+// logging to `csv` with its clock reading `clock` s at the rig's start.
+pid_t start_rig(const std::filesystem::path& csv, double clock, const std::filesystem::path& log) {
+  const std::string cmd = "exec " + kBin + "/marths-rig --test " + kUdpExample + " --mode lockstep" + kRigSets +
+                          " --instrument-log " + csv.string() + " --instrument-clock " + std::to_string(clock) +
+                          " > " + log.string() + " 2>&1";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+int stop_rig(pid_t pid) {
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The true offset of the rig's instrument clock, as the rig reports it.
+double rig_offset(const std::string& rig_log) {
+  std::smatch m;
+  if (!std::regex_search(rig_log, m, std::regex("the test's time = its clock \\+ (-?[0-9.]+) s"))) return std::nan("");
+  return std::stod(m[1]);
+}
+
+// One pass through the loop with the rig and its instrument; the offset.
+double rig_pass(const std::filesystem::path& out, const std::string& pass, double clock, int domain) {
+  const auto csv = out / (pass + ".csv"), log = out / ("rig-" + pass + ".log");
+  const pid_t rig = start_rig(csv, clock, log);
+  const Result r = shell(kBin + "/marths calibrate " + kUdpExample + " --out " + (out / "cal").string() + kRigSets +
+                         kPatternSets + " --no-progress --pass " + pass + " --set test.domain_id=" + std::to_string(domain));
+  const int rig_rc = stop_rig(rig);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(rig_rc, 0) << read_file(log);
+  EXPECT_NE(r.output.find("the " + pass + " pass is recorded in"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("next: export the instrument's log"), std::string::npos) << r.output;
+  // No instrument on DDS: nothing but the DAQ to go by.
+  const marths::recorder::RecordReader rec(out / "cal" / pass / "record.mat");
+  EXPECT_TRUE(!rec.has_table("ReferencePose") || rec.rows("ReferencePose", "time") == 0);
+  return rig_offset(read_file(log));
+}
+
+// The offline step; the instrument's clock offset estimated from the record
+// unless `offset` says otherwise.
+Result offline(const std::filesystem::path& dir, const std::string& args, const std::string& offset = "auto") {
+  return shell(kBin + "/marths calibrate " + kUdpExample + " --out " + dir.string() + kRigSets + kPatternSets +
+               " --no-progress --refit --set instrument.time_offset=" + offset + " " + args);
+}
+
+void expect_time_match(const nlohmann::json& tm, double truth, const std::string& context) {
+  const double offset = tm["offset_s"].get<double>(), known = tm["known_to_s"].get<double>();
+  EXPECT_NEAR(offset, truth, 1e-3) << context;                 // a millisecond, of 1000 s
+  EXPECT_LE(std::abs(offset - truth), known + 1e-4) << context;  // the stated uncertainty holds
+  EXPECT_LT(known, 2e-3) << context;
+  EXPECT_FALSE(tm["given"].get<bool>()) << context;
+  EXPECT_LT(tm["rms_residual_mm"].get<double>(), 1.0) << context;
+}
+
+TEST(EndToEnd, CalibrateARigWhoseInstrumentOnlyLogs) {
+  const auto out = fresh_dir("marths_e2e_calibrate_rig");
+  std::filesystem::create_directories(out);
+  // 1. The fit pass (the validation poses, then the fitting poses).
+  const double fit_truth = rig_pass(out, "fit", 1000.0, kRigDomain);
+  ASSERT_TRUE(std::isfinite(fit_truth));
+  ASSERT_FALSE(std::filesystem::exists(out / "cal" / "calibration.yaml"));
+  // 2. The fit offline, the log placed on the record's clock by the record.
+  const Result f = offline(out / "cal", "--instrument-log " + (out / "fit.csv").string());
+  ASSERT_EQ(f.exit_code, 0) << f.output;
+  EXPECT_NE(f.output.find("fitted, not validated yet"), std::string::npos) << f.output;
+  const auto s1 = nlohmann::json::parse(read_file(out / "cal" / "summary.json"));
+  EXPECT_FALSE(s1["validated"].get<bool>());
+  EXPECT_FALSE(s1.contains("within_bounds"));
+  EXPECT_EQ(s1["fit_poses"].get<int>(), 20);
+  expect_time_match(s1["passes"]["fit"]["time_match"], fit_truth, f.output);
+  EXPECT_EQ(s1["passes"]["fit"]["poses_measured"].get<int>(), 28);
+  const std::string fitted = read_file(out / "cal" / "calibration.yaml");
+  // 3. The validation poses through that file, on a rig and a clock of their own.
+  const double val_truth = rig_pass(out, "validation", 5000.25, kRigDomain);
+  ASSERT_TRUE(std::isfinite(val_truth));
+  // 4. Fit and validation offline: the paper's bounds.
+  const Result v = offline(out / "cal", "--instrument-log " + (out / "fit.csv").string() + " --validation-log " +
+                                            (out / "validation.csv").string());
+  ASSERT_EQ(v.exit_code, 0) << v.output;
+  const auto s2 = nlohmann::json::parse(read_file(out / "cal" / "summary.json"));
+  expect_paper_bounds(s2, v.output);
+  EXPECT_TRUE(s2["validated"].get<bool>());
+  EXPECT_EQ(s2["reference"], "instrument log");
+  expect_time_match(s2["passes"]["fit"]["time_match"], fit_truth, v.output);
+  expect_time_match(s2["passes"]["validation"]["time_match"], val_truth, v.output);
+  EXPECT_EQ(read_file(out / "cal" / "calibration.yaml"), fitted) << "validated through the very file it ran through";
+
+  // Refused, naming the file, writing nothing:
+  auto only_fit = [&](const std::string& name) {
+    const auto d = out / name;
+    std::filesystem::create_directories(d);
+    std::filesystem::copy(out / "cal" / "fit", d / "fit", std::filesystem::copy_options::recursive);
+    return d;
+  };
+  // a log that does not cover the pass (the instrument stopped half way);
+  {
+    const auto d = only_fit("short_log");
+    const std::string full = read_file(out / "fit.csv");
+    std::ofstream(out / "half.csv") << full.substr(0, full.find('\n', full.size() / 2) + 1);
+    const Result r = offline(d, "--instrument-log " + (out / "half.csv").string());
+    EXPECT_NE(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find((out / "half.csv").string() + ": covers the test's"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("to 27 of 28 are not in it"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(d / "calibration.yaml"));
+    EXPECT_FALSE(std::filesystem::exists(d / "summary.json"));
+  }
+  // a time offset given by the operator that puts the rows outside the holds
+  // (0, the default, would too: the instrument's clock is 1000 s off);
+  {
+    const auto d = only_fit("wrong_offset");
+    const Result r = offline(d, "--instrument-log " + (out / "fit.csv").string(), std::to_string(fit_truth + 0.3));
+    EXPECT_NE(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("instrument.time_offset"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("more than a quarter of a hold"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(d / "calibration.yaml"));
+    const Result z = offline(d, "--instrument-log " + (out / "fit.csv").string(), "0");
+    EXPECT_NE(z.exit_code, 0) << z.output;
+    EXPECT_NE(z.output.find("set instrument.time_offset="), std::string::npos) << z.output;
+    EXPECT_NE(z.output.find(" or auto"), std::string::npos) << z.output;
+    EXPECT_FALSE(std::filesystem::exists(d / "calibration.yaml"));
+  }
+  // a record that is not a calibration pass (a test's run);
+  {
+    const auto d = out / "not_a_pass";
+    const Result run_r = run(kExample + " --out " + (d / "fit").string() +
+                             " --mode lockstep --no-progress --set test.domain_id=" + std::to_string(kRigDomain) + " --set test.duration=1");
+    ASSERT_EQ(run_r.exit_code, 0) << run_r.output;
+    const Result r = offline(d, "--instrument-log " + (out / "fit.csv").string());
+    EXPECT_NE(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find((d / "fit" / "test.yaml").string() + ": calibration.pass is 'none'"), std::string::npos)
+        << r.output;
+    EXPECT_FALSE(std::filesystem::exists(d / "calibration.yaml"));
+  }
+  // and before anything moves: a validation pass with nothing fitted, a pass given a log.
+  {
+    const Result r = shell(kBin + "/marths calibrate " + kUdpExample + " --out " + (out / "nothing").string() + kRigSets +
+                           " --no-progress --pass validation --set test.domain_id=" + std::to_string(kRigDomain));
+    EXPECT_NE(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("calibration.yaml: no calibration to validate"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out / "nothing" / "validation"));
+    const Result l = shell(kBin + "/marths calibrate " + kUdpExample + " --out " + (out / "nothing").string() +
+                           kRigSets + " --no-progress --pass fit --instrument-log " + (out / "fit.csv").string());
+    EXPECT_NE(l.exit_code, 0) << l.output;
+    EXPECT_NE(l.output.find("--pass moves the rig with no instrument on DDS"), std::string::npos) << l.output;
+    EXPECT_FALSE(std::filesystem::exists(out / "nothing" / "fit"));
+  }
   std::filesystem::remove_all(out);
 }
 
