@@ -37,6 +37,7 @@
 #include "common/dds/security.hpp"
 #include "common/lbcb_geometry.hpp"
 #include "services/plant/command_check.hpp"
+#include "services/plant/emulated_instrument.hpp"
 #include "services/plant/emulator_hardware.hpp"
 #include "services/plant/hardware_interface.hpp"
 #include "services/plant/udp_hardware.hpp"
@@ -242,11 +243,13 @@ class PlantNode {
 
   // Status thread (and the loop's thread in lockstep, between commands): the
   // hardware's own Events, published by one thread at a time.
-  void report_hardware() {
+  void report_hardware(bool final = false) {
     std::lock_guard lock(hw_report_mutex_);
-    hw_->report([this](int severity, const std::string& code, const std::string& message) {
+    const EventSink sink = [this](int severity, const std::string& code, const std::string& message) {
       node_.event(static_cast<marths_EventSeverity>(severity), code, message, applied_tick_);
-    });
+    };
+    if (final) hw_->report_final(sink);
+    else hw_->report(sink);
   }
 
   // Status thread: what the loop refused or noticed, as Events at once.
@@ -335,11 +338,8 @@ class PlantNode {
   void publish_reference(std::uint64_t tick) noexcept {
     Vec6 q{};
     if (!hw_->true_pose(q)) return;
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    for (int j = 0; j < 6; ++j) {
-      const double acc = j < 3 ? reference_.accuracy_translation : reference_.accuracy_rotation;
-      reference_.pose[j] = q[j] + acc * u(reference_rng_);
-    }
+    const Vec6 r = instrument_reading(q, reference_.accuracy_translation, reference_.accuracy_rotation, reference_rng_);
+    for (int j = 0; j < 6; ++j) reference_.pose[j] = r[j];
     reference_.seq = reference_seq_++;
     reference_.tick = tick;
     reference_.time = static_cast<double>(tick) / t_.control_rate_hz;
@@ -363,7 +363,7 @@ class PlantNode {
     report_hardware();
     node_.stop_status();
     report_refusals();
-    report_hardware();
+    report_hardware(true);
     if (held_ticks_ > 0) {
       node_.event(marths_SEVERITY_INFO, "held_ticks",
                   fmt::format("{} plant ticks held the previous command (no new command in time)", held_ticks_));

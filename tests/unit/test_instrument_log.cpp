@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/config.hpp"
 #include "services/instrument/instrument_log.hpp"
 
 namespace marths::instrument {
@@ -117,6 +118,35 @@ TEST(InstrumentLog, AMissingFileIsNamed) {
     EXPECT_NE(std::string(e.what()).find(f.string() + ":3: column 7 (rz)"), std::string::npos) << e.what();
   }
   std::filesystem::remove(f);
+}
+
+TEST(InstrumentLog, WhatAWriterWritesReadsBack) {
+  // marths-rig's emulated instrument writes its log with these.
+  const Vec6 pose{0.0123456789, -0.004, 2.5e-7, 0.1, -0.02, 3e-6};
+  const InstrumentLog log = parse_log(log_header() + log_row(1000.0001220703125, pose) + log_row(1000.01, Vec6{}),
+                                      "rig.csv");
+  ASSERT_EQ(log.time.size(), 2u);
+  EXPECT_NEAR(log.time[0], 1000.0001220703125, 1e-9);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1 nm: finer than 0.02 mm
+  for (int i = 3; i < 6; ++i) EXPECT_NEAR(log.pose[0][i], pose[i], 1e-9) << i;       // 1e-7 deg
+  EXPECT_EQ(log.units, "time [s], x [mm], y [mm], z [mm], rx [deg], ry [deg], rz [deg]");
+}
+
+TEST(InstrumentLog, TheTimeOffsetIsANumberOrAuto) {
+  const std::string example = std::string(MARTHS_SOURCE_DIR) + "/deploy/examples/paper-sdof.yaml";
+  const TestDefinition absent = load_test(example);
+  EXPECT_EQ(absent.instrument.time_offset_s, 0.0);  // the test's start
+  const TestDefinition given = load_test(example, {"instrument.time_offset=-12.5 s"});
+  EXPECT_EQ(given.instrument.time_offset_s, -12.5);
+  const TestDefinition automatic = load_test(example, {"instrument.time_offset=auto"});
+  EXPECT_TRUE(std::isnan(automatic.instrument.time_offset_s));  // estimated offline
+  EXPECT_NE(automatic.hash, absent.hash);
+  try {
+    (void)load_test(example, {"instrument.time_offset=soon"});
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("instrument.time_offset"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
