@@ -24,6 +24,39 @@ double rms_error_pct(std::span<const double> meas, std::span<const double> targe
   return std::sqrt(num / den) * 100.0;
 }
 
+std::vector<std::pair<std::size_t, std::size_t>> windows(std::size_t n, std::size_t window) {
+  if (window == 0) throw std::invalid_argument("metrics::windows: the window must hold at least one sample");
+  std::vector<std::pair<std::size_t, std::size_t>> w;
+  for (std::size_t b = 0; b < n; b += window) w.emplace_back(b, std::min(n, b + window));
+  if (w.size() > 1 && 2 * (w.back().second - w.back().first) < window) {
+    w[w.size() - 2].second = n;
+    w.pop_back();
+  }
+  return w;
+}
+
+std::vector<double> windowed_rms_error_pct(std::span<const double> meas, std::span<const double> target,
+                                           std::size_t window) {
+  same_size(meas, target);
+  std::vector<double> out;
+  for (const auto& [b, e] : windows(meas.size(), window))
+    out.push_back(rms_error_pct(meas.subspan(b, e - b), target.subspan(b, e - b)));
+  return out;
+}
+
+double rms(std::span<const double> x) {
+  if (x.empty()) return 0.0;
+  double s = 0.0;
+  for (double v : x) s += v * v;
+  return std::sqrt(s / static_cast<double>(x.size()));
+}
+
+std::vector<double> windowed_rms(std::span<const double> x, std::size_t window) {
+  std::vector<double> out;
+  for (const auto& [b, e] : windows(x.size(), window)) out.push_back(rms(x.subspan(b, e - b)));
+  return out;
+}
+
 double peak_error_pct(std::span<const double> meas, std::span<const double> target) {
   same_size(meas, target);
   double emax = 0.0, tmax = 0.0;

@@ -2,7 +2,10 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <span>
+#include <utility>
+#include <vector>
 
 namespace marths::metrics {
 
@@ -10,6 +13,22 @@ namespace marths::metrics {
 // Returns 0 for an all-zero target with zero error, +inf for a zero target
 // with non-zero error.
 double rms_error_pct(std::span<const double> meas, std::span<const double> target);
+
+// A record of n samples cut into consecutive windows of `window` samples,
+// [0, w), [w, 2w), ...: each sample in exactly one. A remainder shorter
+// than half a window joins the last window (no window is shorter than half
+// of one); a record shorter than half a window is one window. As
+// [begin, end) pairs; empty for n = 0. Throws for window = 0.
+std::vector<std::pair<std::size_t, std::size_t>> windows(std::size_t n, std::size_t window);
+
+// Eq. 5 in each of windows(n, window): rms_error_pct over the window's own
+// samples, so each window is normalised by its own target.
+std::vector<double> windowed_rms_error_pct(std::span<const double> meas, std::span<const double> target,
+                                           std::size_t window);
+
+// sqrt(mean x^2): of the whole signal (0 when empty), and of each window.
+double rms(std::span<const double> x);
+std::vector<double> windowed_rms(std::span<const double> x, std::size_t window);
 
 // max |meas - target| / max |target| * 100 %.
 double peak_error_pct(std::span<const double> meas, std::span<const double> target);

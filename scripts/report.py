@@ -10,6 +10,7 @@ writes into DIR:
   loop_timing.png         one-way latency of the loop topics (recv - send) and the
                           services' loop period statistics
   report.md               Eq. 5 RMS error, peak error, J1 delay, J2 and J3 per DOF,
+                          Eq. 5 per DOF in 1 s windows (summary.json's windows),
                           samples recorded per topic, index gaps
 """
 import os
@@ -107,6 +108,36 @@ def benchmark_lines(out):
                              for k in [f"J{i}" for i in range(1, 10)]) + " |",
             "", "J1 delay of x_m against x_t; J2/J3 tracking (std-normalised RMS, peak); J4/J5 floor 1, J6/J7 RMS and "
             "J8/J9 peak of floors 2 and 3, against the whole structure (docs/benchmark.md)."]
+
+
+def window_lines(out):
+    """Eq. 5 per DOF in consecutive windows of the record (summary.json's
+    windows, as marths run computed them); a quiet window (its target RMS
+    below quiet_below of the record's) in parentheses. Nothing for a summary
+    without them."""
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        return []
+    import json
+    with open(path) as fh:
+        w = json.load(fh).get("windows")
+    if not w or not w.get("start_s"):
+        return []
+    dofs = [d for d in DOF if w["per_dof"].get(d)]
+    if not dofs:
+        return []
+    lines = [f"Eq. 5 in {w['window_s']:g} s windows, % (in parentheses: quiet, the window's target RMS below "
+             f"{w['quiet_below']:g} of the record's, where the sensors' noise dominates the ratio)", "",
+             "| window s | " + " | ".join(dofs) + " |", "|---|" + "---|" * len(dofs)]
+    for i, (b, e) in enumerate(zip(w["start_s"], w["end_s"])):
+        cells = []
+        for d in dofs:
+            x = w["per_dof"][d]
+            v = x["rms_error_pct"][i]
+            txt = "n/a" if v is None else f"{v:.3f}"
+            cells.append(f"({txt})" if x["quiet"][i] else txt)
+        lines.append(f"| {b:g}-{e:g} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def scale(d):
@@ -255,6 +286,7 @@ def main():
     lines += ["", "J2 = std(x_meas - x_target) / std(x_target), J3 = max|x_meas - x_target| / max|x_target| "
               "(RTHS benchmark); J1 = lag of the maximum cross-correlation.", ""]
     lines += benchmark_lines(out)
+    lines += [""] + window_lines(out)
     lines += ["",
               "| topic | recorded | published |", "|---|---|---|"]
     rec = counts.get("counts_recorded", sizes)

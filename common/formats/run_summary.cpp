@@ -63,6 +63,7 @@ void write_run_summary(const std::filesystem::path& file, const RunSummary& s) {
                     {"j1_delay_ms", optional_number(p.j1_delay_ms)}};
   }
   j["per_dof"] = per;
+  j["windows"] = s.windows;
   j["deadline_missed"] = s.deadline_missed;
   j["samples_lost"] = s.samples_lost;
   j["index_gaps"] = s.index_gaps;
@@ -126,6 +127,7 @@ RunSummary read_run_summary(const std::filesystem::path& file) {
     e.peak_error_pct = read_optional(member(p, "peak_error_pct"), f, base + ".peak_error_pct");
     e.j1_delay_ms = read_optional(member(p, "j1_delay_ms"), f, base + ".j1_delay_ms");
   }
+  s.windows = member(j, "windows");
   s.slow_down = member(j, "slow_down");
   s.deadline_missed = member(j, "deadline_missed");
   s.samples_lost = member(j, "samples_lost");

@@ -46,6 +46,11 @@ struct RunSummary {
   Json slow_down, deadline_missed, samples_lost, index_gaps, latency, loops, services, recorder, events;
   // The operator's changes of tunable parameters: [{name, old, new, step, tick, source}].
   Json parameter_changes;
+  // Eq. 5 per DOF over consecutive windows of the record, as the run
+  // computed them (services/marths/summary.hpp, WindowedErrors): window_s,
+  // quiet_below, start_s, end_s, per_dof {rms_error_pct, target_rms, quiet}
+  // (null for a DOF whose target is zero); null in older summaries.
+  Json windows;
   // The RTHS benchmark's J1..J9 (evaluation.benchmark_j), as the run
   // computed them (services/marths/benchmark_eval.hpp); null when not asked.
   Json benchmark_j;

@@ -178,6 +178,12 @@ Summary summarize(const Record& rec, const SummaryInput& in) {
   while (n < rows.size() && rows[n].has_target && rows[n].has_restoring) ++n;
   s.steps_completed = n;
   const double dt = 1.0 / in.test->sim_rate_hz;
+  const auto window = static_cast<std::size_t>(std::max(1L, std::lround(WindowedErrors::kWindowS / dt)));
+  s.windows.window_s = static_cast<double>(window) * dt;
+  for (const auto& [b, e] : metrics::windows(n, window)) {
+    s.windows.start_s.push_back(static_cast<double>(b) * dt);
+    s.windows.end_s.push_back(static_cast<double>(e) * dt);
+  }
   for (int d = 0; d < 6; ++d) {
     std::vector<double> target(n), meas(n);
     double peak = 0.0;
@@ -190,6 +196,12 @@ Summary summarize(const Record& rec, const SummaryInput& in) {
     s.rms_error_pct[d] = metrics::rms_error_pct(meas, target);
     s.peak_error_pct[d] = metrics::peak_error_pct(meas, target);
     s.delay_ms[d] = metrics::delay_s(meas, target, dt) * 1e3;
+    DofWindows w;
+    w.rms_error_pct = metrics::windowed_rms_error_pct(meas, target, window);
+    w.target_rms = metrics::windowed_rms(target, window);
+    const double whole = metrics::rms(target);
+    for (double r : w.target_rms) w.quiet.push_back(r < WindowedErrors::kQuietBelow * whole);
+    s.windows.per_dof[static_cast<std::size_t>(d)] = std::move(w);
   }
   if (in.test->evaluation.benchmark_j) {
     std::vector<std::array<double, 6>> xt(n), xm(n), rm(n);
@@ -250,6 +262,29 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
   };
   for (std::size_t d = 0; d < 6; ++d)
     r.per_dof[d] = {finite(s.rms_error_pct[d]), finite(s.peak_error_pct[d]), finite(s.delay_ms[d])};
+  {
+    const WindowedErrors& w = s.windows;
+    Json per = Json::object();
+    for (std::size_t d = 0; d < 6; ++d) {
+      if (!w.per_dof[d]) {
+        per[kDof[d]] = nullptr;
+        continue;
+      }
+      const DofWindows& x = *w.per_dof[d];
+      Json pct = Json::array(), rms = Json::array(), quiet = Json::array();
+      for (std::size_t i = 0; i < x.rms_error_pct.size(); ++i) {
+        pct.push_back(formats::number(x.rms_error_pct[i]));
+        rms.push_back(formats::number(x.target_rms[i]));
+        quiet.push_back(static_cast<bool>(x.quiet[i]));
+      }
+      per[kDof[d]] = {{"rms_error_pct", pct}, {"target_rms", rms}, {"quiet", quiet}};
+    }
+    Json start = Json::array(), end = Json::array();
+    for (double v : w.start_s) start.push_back(formats::number(v));
+    for (double v : w.end_s) end.push_back(formats::number(v));
+    r.windows = {{"window_s", formats::number(w.window_s)}, {"quiet_below", WindowedErrors::kQuietBelow},
+                 {"start_s", start}, {"end_s", end}, {"per_dof", per}};
+  }
   if (const auto sd = slow_down_of(in)) {
     r.slow_down = {{"events", sd->events}, {"stretch_s", sd->stretch_s}, {"stopped_s", sd->stopped_s},
                    {"min_rate", sd->min_rate}, {"hard_clips", sd->clips}};

@@ -61,11 +61,35 @@ struct RecordCount {
 };
 std::map<std::string, RecordCount> record_counts(const SummaryInput& in);
 
+// Eq. 5 per DOF over consecutive windows of the record (summary.json's
+// "windows"): how the error evolves, e.g. while an adaptation converges.
+// Each window is normalised by its own target, so a window where the target
+// is small (the ground motion's quiet start and decay) is dominated by the
+// sensors' noise: quiet marks those whose target RMS is below kQuietBelow
+// of the whole record's, which a reading of the trend leaves out.
+struct DofWindows {
+  std::vector<double> rms_error_pct, target_rms;  // %, m or rad
+  std::vector<bool> quiet;
+};
+struct WindowedErrors {
+  // 1 s: it resolves when within the first seconds an error settles, and it
+  // still holds a period of the slowest mode of the examples (1.1 Hz), so
+  // each window's Eq. 5 is the ratio over a cycle of the response.
+  static constexpr double kWindowS = 1.0;
+  // Below half the record's target RMS, the noise's share of a window's
+  // Eq. 5 is more than twice its share of the whole record's.
+  static constexpr double kQuietBelow = 0.5;
+  double window_s = 0.0;          // as a whole number of steps
+  std::vector<double> start_s, end_s;  // of each window (the last may be longer)
+  std::array<std::optional<DofWindows>, 6> per_dof;  // empty where the target is zero
+};
+
 struct Summary {
   std::uint64_t steps_planned = 0, steps_completed = 0;
   int excited_dof = 0;
   // Per DOF; empty where the target is identically zero (no reference).
   std::array<std::optional<double>, 6> rms_error_pct, peak_error_pct, delay_ms;
+  WindowedErrors windows;
   // evaluation.benchmark_j: J1..J9 (or why they could not be computed).
   std::optional<BenchmarkEvaluation> benchmark;
   std::string benchmark_error;

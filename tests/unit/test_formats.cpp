@@ -343,6 +343,9 @@ TEST(Formats, RunSummaryRoundTrip) {
   s.per_dof[4] = {std::nullopt, 2.5, std::nullopt};
   s.slow_down = nullptr;
   s.latency = {{"controller/DaqSample", {{"kind", "round_trip"}, {"p50_us", 12.3456789}}}};
+  s.windows = {{"window_s", 1.0}, {"quiet_below", 0.5}, {"start_s", {0.0, 1.0}}, {"end_s", {1.0, 2.0009765625}},
+               {"per_dof", {{"x", nullptr}, {"y", {{"rms_error_pct", {0.25, nullptr}}, {"target_rms", {1e-3, 0.0}},
+                                                   {"quiet", {false, true}}}}}}};
   s.events = Json::array({{{"source", "plant"}, {"severity", "info"}, {"code", "x"}, {"step", 3}, {"message", "a\nb\"c"}}});
   const auto file = temp("summary.json");
   write_run_summary(file, s);
@@ -373,6 +376,7 @@ TEST(Formats, RunSummaryRoundTrip) {
   }
   EXPECT_EQ(b.latency, s.latency);
   EXPECT_EQ(b.events, s.events);
+  EXPECT_EQ(b.windows, s.windows);
   // The excited DOF's figures are also the top-level ones (what the tests read).
   const Json j = read_json(file);
   EXPECT_TRUE(same_bits(j["rms_error_pct"].get<double>(), *s.per_dof[1].rms_error_pct));

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <span>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace marths::metrics {
@@ -19,6 +20,57 @@ TEST(Metrics, RmsErrorEq5) {
   EXPECT_NEAR(peak_error_pct(meas, target), 0.2 / 3.0 * 100.0, 1e-12);
   const std::vector<double> zero(4, 0.0);
   EXPECT_TRUE(std::isinf(rms_error_pct(meas, zero)));
+}
+
+TEST(Metrics, WindowsCoverEverySampleOnceAndNoneIsShorterThanHalf) {
+  using W = std::vector<std::pair<std::size_t, std::size_t>>;
+  EXPECT_EQ(windows(0, 4), W{});
+  EXPECT_EQ(windows(3, 4), (W{{0, 3}}));
+  EXPECT_EQ(windows(8, 4), (W{{0, 4}, {4, 8}}));
+  EXPECT_EQ(windows(9, 4), (W{{0, 4}, {4, 9}}));           // 1 left over: joins the last
+  EXPECT_EQ(windows(10, 4), (W{{0, 4}, {4, 8}, {8, 10}}));  // half a window: its own
+  // A 20 s record at 1024 Hz has 20 x 1024 + 1 steps: twenty 1 s windows.
+  const W w = windows(20 * 1024 + 1, 1024);
+  ASSERT_EQ(w.size(), 20u);
+  EXPECT_EQ(w.back(), (std::pair<std::size_t, std::size_t>{19 * 1024, 20 * 1024 + 1}));
+  EXPECT_THROW((void)windows(10, 0), std::invalid_argument);
+}
+
+TEST(Metrics, WindowedEq5IsEachWindowsOwnRatio) {
+  // A target whose amplitude changes by window, measured with a gain error
+  // of its own in each window: Eq. 5 of window k is |g_k| x 100 whatever the
+  // amplitude (each window is normalised by its own target), and the whole
+  // record's is the amplitude-weighted mean.
+  const std::size_t n = 1024;
+  const double amp[3] = {1.0, 0.01, 3.0}, gain[3] = {0.02, -0.05, 0.001};
+  std::vector<double> target, meas;
+  for (int w = 0; w < 3; ++w)
+    for (std::size_t k = 0; k < n; ++k) {
+      const double x = amp[w] * std::sin(2 * M_PI * 4.0 * static_cast<double>(k) / static_cast<double>(n));
+      target.push_back(x);
+      meas.push_back((1.0 + gain[w]) * x);
+    }
+  const std::vector<double> pct = windowed_rms_error_pct(meas, target, n);
+  ASSERT_EQ(pct.size(), 3u);
+  for (int w = 0; w < 3; ++w) EXPECT_NEAR(pct[w], std::abs(gain[w]) * 100.0, 1e-9) << w;
+  const std::vector<double> r = windowed_rms(target, n);
+  ASSERT_EQ(r.size(), 3u);
+  for (int w = 0; w < 3; ++w) EXPECT_NEAR(r[w], amp[w] / std::sqrt(2.0), 1e-12) << w;
+  EXPECT_NEAR(rms(target), std::sqrt((1.0 + 1e-4 + 9.0) / 6.0), 1e-12);
+  EXPECT_EQ(rms(std::vector<double>{}), 0.0);
+  double num = 0, den = 0;
+  for (int w = 0; w < 3; ++w) {
+    num += gain[w] * gain[w] * amp[w] * amp[w];
+    den += amp[w] * amp[w];
+  }
+  EXPECT_NEAR(rms_error_pct(meas, target), std::sqrt(num / den) * 100.0, 1e-9);
+  // A window with a zero target and an error: +inf, as Eq. 5 of the whole.
+  std::vector<double> z(2 * n, 0.0), m = z;
+  m[n + 3] = 1e-6;
+  const std::vector<double> zp = windowed_rms_error_pct(m, z, n);
+  EXPECT_EQ(zp[0], 0.0);
+  EXPECT_TRUE(std::isinf(zp[1]));
+  EXPECT_THROW((void)windowed_rms_error_pct(m, target, n), std::invalid_argument);
 }
 
 TEST(Metrics, DelayOfAShiftedSignalBetweenSamples) {
