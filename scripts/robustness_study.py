@@ -5,8 +5,10 @@ example (deploy/examples/paper-sdof.yaml), lockstep, on the nominal plant and
 on plant.uncertainty.seed 1..10, under every compensation mode given:
 Eq. 5 per DOF (scripts/compare_compensation.py's metrics), worst DOF per run
 over the DOFs whose target exceeds 100 x their sensor resolution, and for
-each run the worst DOF's error over 5 s windows (the adaptation's
-convergence). Prints Markdown tables (BENCHMARKS.md) and writes every
+the adaptive modes the error in windows as marths run reports it
+(summary.json's windows: Eq. 5 per 1 s window, quiet windows marked) with
+the largest non-quiet window of any counted DOF from 5 s on (the
+adaptation's convergence). Prints Markdown tables (BENCHMARKS.md) and writes every
 figure to OUT/results.json. Accuracy only (lockstep is deterministic): fine
 on a loaded machine; run it niced.
 
@@ -23,8 +25,6 @@ import json
 import os
 import subprocess
 import sys
-
-import numpy as np
 
 SRC = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 CASES = {
@@ -61,6 +61,8 @@ spec = importlib.util.spec_from_file_location("compare_compensation", os.path.jo
 compare = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(compare)
 DOF = ["x", "y", "z", "rx", "ry", "rz"]
+# The adaptation's goal: converged within the first 5 s of the record.
+CONVERGED_S = 5.0
 os.makedirs(a.out, exist_ok=True)
 marths = os.path.join(a.bin, "marths")
 
@@ -111,15 +113,24 @@ def run(job):
     worst = max(per, key=per.get)
     res["per_dof"] = per
     res["worst"] = [worst, per[worst]]
-    # The worst DOF's Eq. 5 over 5 s windows (each window's own target energy).
-    i = DOF.index(worst)
-    win = []
-    n = int(round(5.0 * 1024))
-    for k in range(0, len(t) - n // 2, n):
-        x, y = tgt[k:k + n, i], meas[k:k + n, i]
-        if np.sum(x ** 2) > 0:
-            win.append(float(100 * np.sqrt(np.sum((y - x) ** 2) / np.sum(x ** 2))))
-    res["windows_5s"] = win
+    # Eq. 5 in windows, as marths run reports them (summary.json's windows,
+    # each window normalised by its own target, quiet ones marked): of the
+    # counted DOFs, and the largest non-quiet window from CONVERGED_S on.
+    with open(os.path.join(out, "summary.json")) as f:
+        w = json.load(f).get("windows")
+    if not w:
+        res["windows_error"] = "summary.json has no windows (a run by an older marths): run it again"
+        return res
+    res["windows"] = {"window_s": w["window_s"], "start_s": w["start_s"], "per_dof": {d: w["per_dof"][d] for d in per}}
+    late = {}
+    for d in per:
+        x = w["per_dof"][d]
+        v = [p for p, q, b in zip(x["rms_error_pct"], x["quiet"], w["start_s"]) if not q and b >= CONVERGED_S]
+        if v:
+            late[d] = float("inf") if None in v else max(v)
+    if late:
+        d = max(late, key=late.get)
+        res["after_converged"] = [d, late[d]]
     return res
 
 
@@ -182,9 +193,21 @@ for case in a.cases:
         print(f"| {label} | " + " | ".join(cells) + " |")
     print("| worst of seeds | " + " | ".join(f"{worst_of[m]:.3f}" for m in a.modes) + " |")
     for mode in a.modes:
-        if "adaptive" in mode:
-            print(f"\n{case}, {mode}: the worst DOF's error in 5 s windows (%)\n")
-            for seed in a.seeds:
-                r = next((r for r in results if r["case"] == case and r["mode"] == mode and r["seed"] == seed), None)
-                if r and "windows_5s" in r:
-                    print(f"- seed {seed} ({r['worst'][0]}): " + ", ".join(f"{v:.3f}" for v in r["windows_5s"]))
+        if "adaptive" not in mode:
+            continue
+        print(f"\n{case}, {mode}: the error in windows (summary.json's windows; quiet ones in parentheses), "
+              f"and the largest non-quiet window of any counted DOF from {CONVERGED_S:g} s on (%)\n")
+        for seed in a.seeds:
+            r = next((r for r in results if r["case"] == case and r["mode"] == mode and r["seed"] == seed), None)
+            if not r or "worst" not in r:
+                continue
+            if "windows" not in r:
+                print(f"- seed {seed}: {r.get('windows_error', 'no windows')}")
+                continue
+            w, d = r["windows"], r["worst"][0]
+            x = w["per_dof"][d]
+            cells = ", ".join("n/a" if v is None else (f"({v:.3f})" if q else f"{v:.3f}")
+                              for v, q in zip(x["rms_error_pct"], x["quiet"]))
+            late = r.get("after_converged")
+            tail = f"{late[1]:.3f} ({late[0]})" if late else "no non-quiet window"
+            print(f"- seed {seed}: from {CONVERGED_S:g} s on at most {tail}; {d} in {w['window_s']:g} s windows: {cells}")
