@@ -348,6 +348,24 @@ class Controller {
       adapt_step_.store(loop_.state().k, std::memory_order_relaxed);
       for (std::size_t i = 0; i < 6; ++i)
         for (int j = 0; j < 3; ++j) adapt_c_[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
+      // Each change of state, latched at its tick with the step and the
+      // coefficients of that tick, for the status thread's Events: a freeze
+      // shorter than the status period (a late Target) is recorded too, and
+      // the coefficients at a freeze and at the resumption are exact, so
+      // the record shows that they did not move. The filters' settling
+      // after a freeze is part of the freeze.
+      int f = static_cast<int>(a.frozen());
+      if (f == static_cast<int>(Freeze::settling) && adapt_last_ >= 0) f = adapt_last_;
+      if (a.ticks() > 0 && f != adapt_last_) {  // from its first update: before it, no state
+        adapt_last_ = f;
+        const std::uint64_t n = adapt_written_.load(std::memory_order_relaxed);
+        AdaptChange& c = adapt_ring_[n % kAdaptRing];
+        c.why.store(f, std::memory_order_relaxed);
+        c.step.store(loop_.state().k, std::memory_order_relaxed);
+        for (std::size_t i = 0; i < 6; ++i)
+          for (int j = 0; j < 3; ++j) c.c[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
+        adapt_written_.store(n + 1, std::memory_order_release);
+      }
     }
     const LoopState& s = loop_.state();
     if (!s.pacer) return;
@@ -363,40 +381,52 @@ class Controller {
   // The actuator-space adaptation's coefficients, per actuator: gain (%),
   // lead (ms), and with lead2 lead^2 (ms^2). An Event's message holds 255
   // characters: the Events carry gain and lead, the log all three.
-  std::string adaptation_coefficients(bool lead2) const {
+  static std::string adaptation_coefficients(const std::array<std::atomic<double>, 18>& c, bool lead2) {
     std::string g, l, l2;
     for (std::size_t i = 0; i < 6; ++i) {
-      g += fmt::format("{}{:.2f}", i ? " " : "", 100.0 * adapt_c_[i * 3].load(std::memory_order_relaxed));
-      l += fmt::format("{}{:.3f}", i ? " " : "", 1e3 * adapt_c_[i * 3 + 1].load(std::memory_order_relaxed));
-      l2 += fmt::format("{}{:.3f}", i ? " " : "", 1e6 * adapt_c_[i * 3 + 2].load(std::memory_order_relaxed));
+      g += fmt::format("{}{:.2f}", i ? " " : "", 100.0 * c[i * 3].load(std::memory_order_relaxed));
+      l += fmt::format("{}{:.3f}", i ? " " : "", 1e3 * c[i * 3 + 1].load(std::memory_order_relaxed));
+      l2 += fmt::format("{}{:.3f}", i ? " " : "", 1e6 * c[i * 3 + 2].load(std::memory_order_relaxed));
     }
     return lead2 ? fmt::format("gain [{}] %, lead [{}] ms, lead^2 [{}] ms^2", g, l, l2)
                  : fmt::format("gain [{}] %, lead [{}] ms", g, l);
   }
 
   // Status thread (state_mutex_ held): an Event each time the adaptation
-  // freezes (by its reason) or adapts again; the filters' settling after a
-  // freeze is part of the freeze. final: its state at the end, and the log.
+  // freezes (by its reason) or adapts again, with the step and the
+  // coefficients of the tick it changed at (after_tick latches them); the
+  // filters' settling after a freeze is part of the freeze. final: its
+  // state at the end, and the log.
   void report_adaptation(bool final) {
     const AdaptiveStroke& a = loop_.adaptive();
     if (!a.active()) return;
-    int f = adapt_frozen_.load(std::memory_order_relaxed);
-    if (f == static_cast<int>(Freeze::settling) && adapt_reported_ >= 0) f = adapt_reported_;
-    const std::uint64_t step = adapt_step_.load(std::memory_order_relaxed);
-    if (f != adapt_reported_) {
-      adapt_reported_ = f;
+    const std::uint64_t written = adapt_written_.load(std::memory_order_acquire);
+    if (written - adapt_read_ > kAdaptRing) {
+      node_.event(marths_SEVERITY_WARNING, "adaptation",
+                  fmt::format("{} changes of the adaptation's state not reported (more than {} between two reports)",
+                              written - kAdaptRing - adapt_read_, kAdaptRing),
+                  adapt_step_.load(std::memory_order_relaxed));
+      adapt_read_ = written - kAdaptRing;
+    }
+    for (; adapt_read_ < written; ++adapt_read_) {
+      const AdaptChange& c = adapt_ring_[adapt_read_ % kAdaptRing];
+      const int f = c.why.load(std::memory_order_relaxed);
+      const std::uint64_t step = c.step.load(std::memory_order_relaxed);
+      const std::string coeffs = adaptation_coefficients(c.c, false);
+      // Lapped while it was read: not what that tick latched.
+      if (adapt_written_.load(std::memory_order_acquire) - adapt_read_ >= kAdaptRing) continue;
       node_.event(marths_SEVERITY_INFO, "adaptation",
-                  fmt::format("{} at step {}; {}", describe(static_cast<Freeze>(f)), step, adaptation_coefficients(false)),
-                  step);
+                  fmt::format("{} at step {}; {}", describe(static_cast<Freeze>(f)), step, coeffs), step);
     }
     if (!final) return;
+    const std::uint64_t step = adapt_step_.load(std::memory_order_relaxed);
     const std::string counts = fmt::format(
         "{}; {} of {} ticks estimated, {} frozen; first frozen at tick: interlock {}, hold {}, late Target {}, "
         "feedforward {}, stopped {}",
         describe(a.frozen()), a.updates(), a.ticks(), a.frozen_ticks(), a.first_frozen(Freeze::interlock),
         a.first_frozen(Freeze::hold), a.first_frozen(Freeze::late_target), a.first_frozen(Freeze::feedforward),
         a.first_frozen(Freeze::stopped));
-    node_.log(fmt::format("actuator-space adaptation at the end: {}; {}", adaptation_coefficients(true), counts));
+    node_.log(fmt::format("actuator-space adaptation at the end: {}; {}", adaptation_coefficients(adapt_c_, true), counts));
     node_.event(marths_SEVERITY_INFO, "adaptation_end", counts, step);
   }
 
@@ -936,7 +966,18 @@ class Controller {
   std::atomic<int> adapt_frozen_{0};
   std::atomic<std::uint64_t> adapt_step_{0};
   std::array<std::atomic<double>, 18> adapt_c_{};
-  int adapt_reported_ = -1;  // none yet: the first report says how it starts
+  // Its changes of state, latched by the loop's thread (after_tick) in a
+  // ring that the status thread reads behind it (report_adaptation).
+  struct AdaptChange {
+    std::atomic<int> why{0};
+    std::atomic<std::uint64_t> step{0};
+    std::array<std::atomic<double>, 18> c{};
+  };
+  static constexpr std::uint64_t kAdaptRing = 16;
+  std::array<AdaptChange, kAdaptRing> adapt_ring_{};
+  std::atomic<std::uint64_t> adapt_written_{0};
+  int adapt_last_ = -1;            // loop thread: none yet, the first tick's state is a change
+  std::uint64_t adapt_read_ = 0;   // status thread
 
   // The parameter mailbox: the status thread fills the change and posts
   // it; the loop applies it and answers; the status thread publishes.
