@@ -5,7 +5,7 @@ records and plants, in lockstep, and its table and box plots.
 For each case (deploy/examples/rths-benchmark-caseN.yaml), record (El Centro,
 Kobe, Morgan Hill, each at the example's 40 %), plant (the nominal one and
 --perturbed N drawn by plant.uncertainty.seed 1..N, the benchmark's sigmas)
-and mode (none, benchmark_sample, feedforward, ff+fb), one `marths run
+and mode (none, benchmark_sample, feedforward, ff+fb, ff+fb+adaptive), one `marths run
 --mode lockstep`; its summary.json's benchmark_j (J1-J9 against the whole
 structure) goes into OUT/results.json. Then:
 
@@ -15,7 +15,7 @@ structure) goes into OUT/results.json. Then:
   DOCS/box_J2_caseN.png  J2 and J4 over the perturbed plants, per record and
   DOCS/box_J4_caseN.png  mode (the nominal plant as a marker)
 
-feedforward and ff+fb use --controller, by default designed into OUT by
+feedforward, ff+fb and ff+fb+adaptive use --controller, by default designed into OUT by
 `marths design data/rths_benchmark/plant-model.json --weights
 data/models/paper-sdof-lqg.yaml` (the checked-in model of the benchmark
 plant; the plant is the same in every case, so one design serves all four). Runs already in OUT (a
@@ -23,8 +23,8 @@ summary.json there) are not run again: a study can be resumed.
 
   scripts/benchmark_study.py --out runs/benchmark [--cases 1 2 3 4]
       [--records elcentro kobe morgan_hill] [--perturbed 20]
-      [--modes none benchmark_sample feedforward ff+fb] [--parallel 2]
-      [--domain 190] [--docs docs/benchmark] [--bin build/bin] [--no-run]
+      [--modes none benchmark_sample feedforward ff+fb ff+fb+adaptive] [--parallel 2]
+      [--domain 190] [--docs docs/benchmark] [--bin build/bin] [--per-seed] [--no-run]
 """
 import argparse
 import json
@@ -39,7 +39,8 @@ import numpy as np
 
 SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RECORDS = {"elcentro": "elcentro_unscaled.csv", "kobe": "kobe_unscaled.csv", "morgan_hill": "morgan_hill_unscaled.csv"}
-MODES = ["none", "benchmark_sample", "feedforward", "ff+fb"]
+MODES = ["none", "benchmark_sample", "feedforward", "ff+fb", "ff+fb+adaptive"]
+DESIGNED = ("feedforward", "ff+fb", "ff+fb+adaptive")  # need controller.model
 J = [f"J{i}" for i in range(1, 10)]
 
 
@@ -60,7 +61,7 @@ def run_in(a, case, record, seed, mode, domain):
                 f"ground_motion.file={os.path.join(SRC, 'data/rths_benchmark', RECORDS[record])}"]
         if seed:
             sets.append(f"plant.uncertainty.seed={seed}")
-        if mode in ("feedforward", "ff+fb"):
+        if mode in DESIGNED:
             sets.append(f"controller.model={a.controller}")
         cmd = [os.path.join(a.bin, "marths"), "run", os.path.join(SRC, f"deploy/examples/rths-benchmark-case{case}.yaml"),
                "--out", out, "--mode", "lockstep", "--no-progress", "--no-recorder",
@@ -106,6 +107,12 @@ def table(rows, a):
                     mark = "" if r.get("completed") else f" *stopped at {r['stopped_at_s']:.2f} s*"
                     lines.append(f"| {record} | {mode} | nominal{mark} | " +
                                  " | ".join(fmt(c.get(k), k) for k in J) + " |")
+                if per and a.per_seed:
+                    for r in sorted(per, key=lambda r: r["seed"]):
+                        c = r["criteria"]
+                        mark = "" if r.get("completed") else f" *stopped at {r['stopped_at_s']:.2f} s*"
+                        lines.append(f"| {record} | {mode} | seed {r['seed']}{mark} | " +
+                                     " | ".join(fmt(c.get(k), k) for k in J) + " |")
                 if per:
                     stopped = sum(1 for r in per if not r["completed"])
                     note = f" ({stopped} of {len(per)} stopped)" if stopped else ""
@@ -170,12 +177,13 @@ def main():
     p.add_argument("--domain", type=int, default=190)
     p.add_argument("--docs", default=os.path.join(SRC, "docs/benchmark"))
     p.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
+    p.add_argument("--per-seed", action="store_true", help="a row per perturbed plant too, before the median and worst")
     p.add_argument("--no-run", action="store_true",
                    help="run nothing: the table and plots of the runs already in OUT (the others left out)")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     os.makedirs(a.docs, exist_ok=True)
-    if a.controller is None and set(a.modes) & {"feedforward", "ff+fb"} and not a.no_run:
+    if a.controller is None and set(a.modes) & set(DESIGNED) and not a.no_run:
         a.controller = os.path.join(a.out, "controller.json")
         subprocess.run([os.path.join(a.bin, "marths"), "design", os.path.join(SRC, "data/rths_benchmark/plant-model.json"),
                         "--weights", os.path.join(SRC, "data/models/paper-sdof-lqg.yaml"), "--out", a.controller],

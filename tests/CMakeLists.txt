@@ -355,3 +355,8 @@ marths_py_test(unit/test_benchmark_sample.py BenchmarkSample.test_matches_scipy_
 # The benchmark's case 1 under El Centro end to end in lockstep with each
 # compensation (domains 180-183), four whole-record runs two at a time.
 marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_elcentro_every_mode dds 1800)
+# A perturbed plant under ff+fb and ff+fb+adaptive, two whole-record runs at once (domains
+# 180-181: a lock keeps it apart from the test above).
+marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_perturbed_plant_ff_fb_adaptive dds 900)
+set_tests_properties(py.RthsBenchmark.test_case1_elcentro_every_mode py.RthsBenchmark.test_case1_perturbed_plant_ff_fb_adaptive
+  PROPERTIES RESOURCE_LOCK rths_benchmark_domains)

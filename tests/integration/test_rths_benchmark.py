@@ -1,6 +1,7 @@
 """The RTHS benchmark as distributed, case 1 under El Centro at 40 %, end to
 end in lockstep (deploy/examples/rths-benchmark-case1.yaml; DDS domains
-180-183), once with each compensation, on the nominal plant:
+180-183, and 180-181 for the perturbed plant: the two tests hold a CTest
+RESOURCE_LOCK), once with each compensation, on the nominal plant:
 
   none              the transfer system's lag destabilises the stiff
                     specimen: an interlock stops the run, safely (the
@@ -24,6 +25,12 @@ ERK4 against CVODE: measured about 1e-8 of the peak, bound 1e-6); and J4/J5
 agree with an independent reference computed here (scipy: the distributed
 M, K, C, exact step with a_g linear over it) to 1e-4 of their value
 (measured 1.2e-6).
+
+On a perturbed plant (plant.uncertainty.seed 1), ff+fb and ff+fb+adaptive
+(the actuator-space adaptation beneath ff+fb, docs/compensation.md): both
+complete without an interlock; the adaptive mode has lower J2, J4 under half
+of ff+fb's, J1 under 1 ms, and the record shows it adapting and what it
+learned.
 """
 import json
 import os
@@ -43,6 +50,10 @@ from compensation_testlib import SRC  # noqa: E402
 EXAMPLE = os.path.join(SRC, "deploy/examples/rths-benchmark-case1.yaml")
 MODEL = os.path.join(SRC, "data/rths_benchmark/plant-model.json")
 WEIGHTS = os.path.join(SRC, "data/models/paper-sdof-lqg.yaml")
+PERTURBED_SEED = 1
+# ff+fb+adaptive's J4 on the perturbed plant under this fraction of ff+fb's
+# (measured 0.29).
+PERTURBED_J4_FRACTION = 0.5
 
 
 def independent_j4_j5(out, case=1):
@@ -75,11 +86,13 @@ def independent_j4_j5(out, case=1):
     return np.std(e) / np.std(ref) * 100, np.max(np.abs(e)) / np.max(np.abs(ref)) * 100
 
 
-def run(tmp, mode, domain, controller):
-    out = os.path.join(tmp, mode)
+def run(tmp, mode, domain, controller, seed=0):
+    out = os.path.join(tmp, mode if not seed else f"{mode}_seed{seed}")
     sets = ["qos.lease=5s", f"controller.compensation={mode}"]
-    if mode in ("feedforward", "ff+fb"):
+    if mode in ("feedforward", "ff+fb", "ff+fb+adaptive"):
         sets.append(f"controller.model={controller}")
+    if seed:
+        sets.append(f"plant.uncertainty.seed={seed}")
     t0 = time.monotonic()
     r = lib.run_lockstep(EXAMPLE, out, domain, sets, timeout=900)
     with open(os.path.join(out, "summary.json")) as f:
@@ -133,6 +146,40 @@ class RthsBenchmark(lib.TmpDirTest):
         self.assertLess(j["ff+fb"]["J2"], j["benchmark_sample"]["J2"])
         self.assertLess(j["ff+fb"]["J4"], j["benchmark_sample"]["J4"])
         self.assertLess(j["ff+fb"]["J1"], 1.0)
+
+    def test_case1_perturbed_plant_ff_fb_adaptive(self):
+        # A perturbed plant (plant.uncertainty.seed 1: the x actuator's a3,
+        # beta1, beta2 and the specimen's stiffness drawn from the benchmark's
+        # sigmas) under ff+fb and under ff+fb+adaptive, both designed from the
+        # nominal model: the adaptation learns the actuator the design did not
+        # know, so J2 and J4 come down towards the nominal plant's (measured:
+        # J2 3.183 -> 2.541 %, J4 6.375 -> 1.838 %, J1 1.0 -> 0.0 ms).
+        ctl = lib.design(self.tmp, "--weights", WEIGHTS, model=MODEL)
+        with ThreadPoolExecutor(2) as pool:
+            futures = {m: pool.submit(run, self.tmp, m, 180 + i, ctl, PERTURBED_SEED)
+                       for i, m in enumerate(["ff+fb", "ff+fb+adaptive"])}
+            res = {m: f.result() for m, f in futures.items()}
+        j = {}
+        for m, (r, s, secs) in res.items():
+            self.assertEqual(r.returncode, 0, f"{m}: " + r.stdout[-2000:] + r.stderr[-2000:])
+            self.assertEqual(s["result"], "completed", m)
+            self.assertEqual([e for e in s["events"] if e["code"] == "interlock"], [], m)
+            drawn = [e for e in s["events"] if e["code"] == "plant_uncertainty"]
+            self.assertTrue(drawn and drawn[0]["message"].startswith(f"plant.uncertainty.seed {PERTURBED_SEED}:"), m)
+            b = s["benchmark_j"]
+            self.assertNotIn("error", b, f"{m}: {b}")
+            self.assertTrue(b["complete"], m)
+            j[m] = b["criteria"]
+            print(f"{m}, seed {PERTURBED_SEED}: " + ", ".join(f"{k} {v:.3f}" for k, v in j[m].items() if v is not None) +
+                  f" ({secs:.0f} s wall)", file=sys.stderr)
+        fb, ad = j["ff+fb"], j["ff+fb+adaptive"]
+        self.assertLess(ad["J2"], fb["J2"])
+        self.assertLess(ad["J4"], PERTURBED_J4_FRACTION * fb["J4"])
+        self.assertLess(ad["J1"], 1.0)
+        ev = [e for e in res["ff+fb+adaptive"][1]["events"] if e["code"] == "adaptation"]
+        self.assertTrue(ev and ev[0]["message"].startswith("adapting at step"), ev)
+        self.assertTrue(ev[-1]["message"].startswith("frozen: the test stopped"), ev)
+        self.assertNotIn("gain [0.00 ", ev[-1]["message"], "x's actuator learned nothing")
 
 
 if __name__ == "__main__":
