@@ -148,9 +148,9 @@ class MultiaxialAdaptive(TmpDirTest):
         counts), fitted log-linearly over the windows from 5 s to the end,
         grows by at most GROWTH_MAX over that span. Not the windowed Eq. 5's
         trend: the rotations' error is mostly the string pots' noise, so
-        their Eq. 5 rises as the motion decays (by 1.3-2.1x over 5-20 s on
-        seeds 1 and 2, counted windows only) while the error itself does
-        not; and a fit, not the largest window: a burst of the motion's
+        their Eq. 5 rises as the motion decays (rx, ry by 1.7-2.1x over
+        5-20 s on seeds 1 and 2, counted windows only) while the error
+        itself does not; and a fit, not the largest window: a burst of the motion's
         content (ry at 14-15 s, 1.2x) is not growth."""
         w = s["windows"]
         self.assertEqual(w["window_s"], 1.0)
