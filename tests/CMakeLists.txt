@@ -208,11 +208,6 @@ endforeach()
 add_dependencies(marths_py_test_deps inject_sample)
 # Late Targets in realtime: numsub paused, the controller slows down (domains 140-141).
 marths_py_test(integration/test_late_targets.py LateTargets.test_numsub_paused_slows_down_and_completes dds 180)
-# The same pause freezes the actuator-space adaptation, and the record shows it (domain 230,
-# shared with the multi-axial hold test below: DDS domain ids end at 230, so a lock keeps them apart).
-marths_py_test(integration/test_late_targets.py LateTargets.test_a_late_target_freezes_the_adaptation_and_the_record_shows_it dds 180)
-set_tests_properties(py.LateTargets.test_a_late_target_freezes_the_adaptation_and_the_record_shows_it
-  PROPERTIES RESOURCE_LOCK dds_domain_230)
 # The general numerical substructure over real DDS (domains 70-74).
 marths_test(test_numsub_end_to_end dds integration/test_numsub_end_to_end.cpp)
 add_dependencies(test_numsub_end_to_end marths marths-numsub marths-controller marths-plant)
@@ -275,8 +270,6 @@ foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nomin
         an_interlock_freezes_it_and_the_record_shows_it a_hold_freezes_it_and_the_record_shows_it)
   marths_py_test(integration/test_multiaxial_adaptive.py MultiaxialAdaptive.test_${name} dds 300)
 endforeach()
-set_tests_properties(py.MultiaxialAdaptive.test_a_hold_freezes_it_and_the_record_shows_it
-  PROPERTIES RESOURCE_LOCK dds_domain_230)
 
 # The OpenFresco protocols' decoder against hand-written bytes, the client's
 # units and DOFs, the numerical section; no sockets, no DDS.

@@ -344,16 +344,14 @@ class Controller {
       halted_.store(true, std::memory_order_release);
     }
     if (const AdaptiveStroke& a = loop_.adaptive(); a.active()) {
-      adapt_frozen_.store(static_cast<int>(a.frozen()), std::memory_order_relaxed);
-      adapt_step_.store(loop_.state().k, std::memory_order_relaxed);
-      for (std::size_t i = 0; i < 6; ++i)
-        for (int j = 0; j < 3; ++j) adapt_c_[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
       // Each change of state, latched at its tick with the step and the
-      // coefficients of that tick, for the status thread's Events: a freeze
-      // shorter than the status period (a late Target) is recorded too, and
-      // the coefficients at a freeze and at the resumption are exact, so
-      // the record shows that they did not move. The filters' settling
-      // after a freeze is part of the freeze.
+      // coefficients held while frozen, for the status thread's Events: a
+      // freeze shorter than the status period (a late Target) is recorded
+      // too, and the record shows that the coefficients did not move. At a
+      // freeze they are this tick's (kept from now on); at the resumption
+      // the previous tick's, still in adapt_c_ (this tick's estimate has
+      // already moved them by a rate step). The filters' settling after a
+      // freeze is part of the freeze.
       int f = static_cast<int>(a.frozen());
       if (f == static_cast<int>(Freeze::settling) && adapt_last_ >= 0) f = adapt_last_;
       if (a.ticks() > 0 && f != adapt_last_) {  // from its first update: before it, no state
@@ -363,9 +361,18 @@ class Controller {
         c.why.store(f, std::memory_order_relaxed);
         c.step.store(loop_.state().k, std::memory_order_relaxed);
         for (std::size_t i = 0; i < 6; ++i)
-          for (int j = 0; j < 3; ++j) c.c[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
+          for (int j = 0; j < 3; ++j) {
+            const std::size_t k = i * 3 + static_cast<std::size_t>(j);
+            c.c[k].store(f == static_cast<int>(Freeze::none) ? adapt_c_[k].load(std::memory_order_relaxed)
+                                                              : a.coefficients()[i][j],
+                         std::memory_order_relaxed);
+          }
         adapt_written_.store(n + 1, std::memory_order_release);
       }
+      adapt_frozen_.store(static_cast<int>(a.frozen()), std::memory_order_relaxed);
+      adapt_step_.store(loop_.state().k, std::memory_order_relaxed);
+      for (std::size_t i = 0; i < 6; ++i)
+        for (int j = 0; j < 3; ++j) adapt_c_[i * 3 + static_cast<std::size_t>(j)].store(a.coefficients()[i][j], std::memory_order_relaxed);
     }
     const LoopState& s = loop_.state();
     if (!s.pacer) return;

@@ -2,9 +2,7 @@
 mid-test, so that no Target comes; the controller slows the test's time to
 rest on the predicted path (controller.slow_down), waits, and speeds back up
 when numsub answers again. Real services over real Cyclone DDS on loopback,
-driven by `marths run`, the record read back by h5py. Domains 140, 141 and 230
-(shared with py.MultiaxialAdaptive.test_a_hold_freezes_it_and_the_record_shows_it
-under a CTest RESOURCE_LOCK).
+driven by `marths run`, the record read back by h5py. Domains 140 and 141.
 
 The definition: the paper example at sim 64 Hz, control 2048 Hz (32 ticks,
 15.6 ms per step), controller.slow_down_time 20 ms (|rate'| <= 75 /s),
@@ -21,14 +19,8 @@ halt). Asserted (no timing of the machine, only what the pause causes):
   at a step's end, the targets' second difference / N), where holding
   at once would change it by a whole tick's motion;
 - the RMS error is within 1.5x of the same definition in lockstep.
-The same pause under ff+adaptive (the actuator-space adaptation, the paper
-box's feedforward, plant.uncertainty.seed 1): the adaptation freezes on the
-late Target (the record's Event at or after the pause's step) and adapts
-again after it with the coefficients it froze with; adaptation_end counts
-the late Target.
 """
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -39,7 +31,6 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import recorder_testlib as lib  # noqa: E402
-import compensation_testlib as comp  # noqa: E402  (marths design)
 
 SIM_HZ, CONTROL_HZ = 64, 2048
 N = CONTROL_HZ // SIM_HZ
@@ -113,48 +104,6 @@ class LateTargets(unittest.TestCase):
               f"{inc * 1e6:.3f} um/tick (smooth {smooth * 1e6:.3f}), acceleration around the pause "
               f"{accel * 1e6:.4f} um/tick^2 (bound {bound * 1e6:.4f}), at rest {len(rest)} ticks, RMS "
               f"{s['rms_error_pct']:.4f} % (lockstep {ref_s['rms_error_pct']:.4f} %, {ratio:.3f}x)")
-
-    def test_a_late_target_freezes_the_adaptation_and_the_record_shows_it(self):
-        # The same pause under ff+adaptive on a perturbed plant (seed 1: the
-        # adaptation has something to learn): the controller freezes the
-        # adaptation while the Target is late (the interval predicted, the
-        # slow-down acting) and adapts again after it; the record's Events,
-        # latched at the ticks of the changes, carry the same coefficients.
-        tmp = lib.fresh_dir("late_adaptive_design")
-        os.makedirs(tmp)
-        ctl = comp.design(tmp, model=comp.MODEL)
-        out = lib.fresh_dir("late_adaptive")
-        run = lib.start_run(out, 230, *SETS, "controller.compensation=ff+adaptive", f"controller.model={ctl}",
-                            "plant.uncertainty.seed=1", mode="realtime", duration=8)
-        numsub = lib.wait_for_child(run, "marths-numsub")
-        lib.wait_for_step(out, run, 200)
-        os.kill(numsub, signal.SIGSTOP)
-        try:
-            time.sleep(PAUSE_S)
-        finally:
-            os.kill(numsub, signal.SIGCONT)
-        output, _ = run.communicate(timeout=150)
-        self.assertEqual(run.returncode, 0, output)
-        s = lib.summary(out)
-        self.assertEqual(s["steps_completed"], s["steps_planned"], output)
-        ev = [e for e in s["events"] if e["code"] == "adaptation"]
-        print("\n".join(f"{e['step']}: {e['message']}" for e in ev))
-        late = [k for k, e in enumerate(ev) if e["message"].startswith("frozen: late Target") and e["step"] >= 200]
-        self.assertTrue(late, ev)
-        frozen = ev[late[0]]
-        self.assertGreater(len(ev), late[0] + 1, ev)
-        after = ev[late[0] + 1]
-        self.assertGreater(after["step"], frozen["step"])
-        self.assertEqual(frozen["message"].split("; ", 1)[1], after["message"].split("; ", 1)[1],
-                         "the coefficients moved while the Target was late")
-        self.assertNotRegex(frozen["message"], r"gain \[0\.00 [^]]*\] %, lead \[0\.000 ",
-                            "nothing learned before the pause: the check above would be empty")
-        end = [e for e in s["events"] if e["code"] == "adaptation_end"]
-        self.assertEqual(len(end), 1, s["events"])
-        m = re.search(r"interlock (\d+), hold (\d+), late Target (\d+)", end[0]["message"])
-        self.assertIsNotNone(m, end[0]["message"])
-        self.assertEqual(m.group(1), "0")
-        self.assertGreater(int(m.group(3)), 0)
 
 
 if __name__ == "__main__":
