@@ -264,9 +264,11 @@ marths_py_test(integration/test_dashboard.py Dashboard.test_token_on_another_add
 marths_py_test(integration/test_multiaxial_ffb.py MultiaxialFeedback.test_ff_fb_stable_every_dof dds 200)
 # The multi-axial case on perturbed plants with the actuator-space adaptation
 # beneath ff+fb: every DOF under 1.5 % on two seeds, the nominal no worse
-# than ff+fb, the adaptation's Events in the record, an interlock freezing it (domains 171-174).
+# than ff+fb, converged within 5 s and no growth in the 1 s windows, the
+# adaptation's Events in the record, an interlock and a hold freezing it
+# (domains 171-174, 230).
 foreach(name seed_1_every_dof_under_1_5_pct seed_2_every_dof_under_1_5_pct nominal_no_worse_than_ff_fb
-        an_interlock_freezes_it_and_the_record_shows_it)
+        an_interlock_freezes_it_and_the_record_shows_it a_hold_freezes_it_and_the_record_shows_it)
   marths_py_test(integration/test_multiaxial_adaptive.py MultiaxialAdaptive.test_${name} dds 300)
 endforeach()
 
@@ -347,3 +349,8 @@ marths_py_test(unit/test_benchmark_sample.py BenchmarkSample.test_matches_scipy_
 # The benchmark's case 1 under El Centro end to end in lockstep with each
 # compensation (domains 180-183), four whole-record runs two at a time.
 marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_elcentro_every_mode dds 1800)
+# A perturbed plant under ff+fb and ff+fb+adaptive, two whole-record runs at once (domains
+# 180-181: a lock keeps it apart from the test above).
+marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_perturbed_plant_ff_fb_adaptive dds 900)
+set_tests_properties(py.RthsBenchmark.test_case1_elcentro_every_mode py.RthsBenchmark.test_case1_perturbed_plant_ff_fb_adaptive
+  PROPERTIES RESOURCE_LOCK rths_benchmark_domains)
