@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -25,6 +24,7 @@
 #include "common/dds/security.hpp"
 #include "common/dds/topics.hpp"
 #include "services/marths/dashboard_assets.hpp"
+#include "services/marths/dashboard_history.hpp"
 #include "services/marths/monitor.hpp"
 #include "services/marths/param_client.hpp"
 
@@ -89,12 +89,6 @@ std::string random_token() {
   return s;
 }
 
-// One plotted step: the target and what was measured for it.
-struct Point {
-  double t;
-  double x_target[6], x_meas[6], r_meas[6];
-};
-
 class Station {
  public:
   Station(const DashboardOptions& o, const TestDefinition& t)
@@ -144,7 +138,6 @@ class Station {
         if (std::string(s.service) == "controller" && s.loop.cycles > 0) {
           wake_.push_back({elapsed(now), static_cast<double>(s.loop.wake_late_p99_ns) / 1e3,
                            static_cast<double>(s.loop.wake_late_max_ns) / 1e3});
-          while (wake_.size() > 1000) wake_.pop_front();
         }
       }
       v.alive = info.instance_state == DDS_IST_ALIVE;
@@ -153,10 +146,7 @@ class Station {
       v.age_s = static_cast<double>(now - last_seen_[name]) / 1e9;
       if (v.age_s > 2.0 * t_.qos.lease_s + 1.0) v.alive = false;
     }
-    for (marths_Event e; event_reader_.take(e);) {
-      events_.push_back(e);
-      while (events_.size() > 200) events_.pop_front();
-    }
+    for (marths_Event e; event_reader_.take(e);) events_.push_back(e);
     for (marths_TestState s; state_reader_.take(s);) {
       if (!state_ || s.phase != state_->phase) {
         if (s.phase == marths_PHASE_RUNNING && !running_since_) running_since_ = now;
@@ -166,28 +156,12 @@ class Station {
     for (marths_Target s; target_reader_.take(s);) {
       if (s.site != t_.site) continue;
       last_step_ = s.last_step;
-      pending_[s.step] = {s.t, {}, {}, {}};
-      std::copy(std::begin(s.x), std::end(s.x), pending_[s.step].x_target);
+      history_.target(s.step, s.t, s.x);
     }
     for (marths_Restoring s; restoring_reader_.take(s);) {
       if (s.site != t_.site) continue;
-      auto it = pending_.find(s.step);
-      if (it == pending_.end()) continue;
-      Point p = it->second;
-      std::copy(std::begin(s.x_meas), std::end(s.x_meas), p.x_meas);
-      std::copy(std::begin(s.r_meas), std::end(s.r_meas), p.r_meas);
-      pending_.erase(pending_.begin(), std::next(it));
-      last_restoring_step_ = s.step;
-      // Decimation: one point per 1 / kPlotRateHz of the test's time.
-      if (!points_.empty() && p.t < points_.back().t) points_.clear();  // a new test
-      if (points_.empty() || p.t - points_.back().t >= 1.0 / kPlotRateHz - 1e-12) {
-        points_.push_back(p);
-        for (int d = 0; d < 6; ++d)
-          if (p.x_target[d] != 0.0) excited_[d] = true;
-      }
-      while (!points_.empty() && points_.back().t - points_.front().t > kMaxWindowS) points_.pop_front();
+      if (history_.restoring(s.step, s.x_meas, s.r_meas)) last_restoring_step_ = s.step;
     }
-    while (pending_.size() > 4096) pending_.erase(pending_.begin());
     for (marths_Parameter p; param_reader_.take(p);)
       if (p.test_hash == t_.hash) parameters_[p.name] = p;
     if (params_) {
@@ -244,12 +218,14 @@ class Station {
     Json plots;
     Json t = Json::array();
     std::map<int, Json> xt, xm, err, rm;
-    const double t_end = points_.empty() ? 0.0 : points_.back().t;
-    for (const Point& p : points_) {
+    const Ring<Point>& points = history_.points();
+    const double t_end = points.empty() ? 0.0 : points.back().t;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Point& p = points[i];
       if (p.t < t_end - window_s) continue;
       t.push_back(p.t);
       for (int d = 0; d < 6; ++d) {
-        if (!excited_[d]) continue;
+        if (!history_.excited(d)) continue;
         xt[d].push_back(p.x_target[d]);
         xm[d].push_back(p.x_meas[d]);
         err[d].push_back(p.x_meas[d] - p.x_target[d]);
@@ -259,13 +235,14 @@ class Station {
     plots["t"] = t;
     Json dofs = Json::object();
     for (int d = 0; d < 6; ++d) {
-      if (!excited_[d]) continue;
+      if (!history_.excited(d)) continue;
       dofs[kDof[d]] = {{"x_target", xt[d]}, {"x_meas", xm[d]}, {"error", err[d]}, {"r_meas", rm[d]}};
     }
     plots["dofs"] = dofs;
     Json wt = Json::array(), wp = Json::array(), wm = Json::array();
     const double e_end = wake_.empty() ? 0.0 : wake_.back()[0];
-    for (const auto& w : wake_) {
+    for (std::size_t i = 0; i < wake_.size(); ++i) {
+      const auto& w = wake_[i];
       if (w[0] < e_end - window_s) continue;
       wt.push_back(w[0]);
       wp.push_back(w[1]);
@@ -300,7 +277,8 @@ class Station {
         return {{"ok", true},
                 {"message", fmt::format("{}: test {} at step {}", command, kPhase[state_->phase], state_->step)}};
       }
-      for (const marths_Event& e : events_) {
+      for (std::size_t i = 0; i < events_.size(); ++i) {
+        const marths_Event& e = events_[i];
         const std::string code = e.code;
         if (e.send_time_ns >= sent && (code == "refused" || code == "config_mismatch"))
           return {{"ok", false}, {"message", fmt::format("{}: {}", e.source, e.message)}};
@@ -370,13 +348,12 @@ class Station {
   MonitorModel model_;
   MonitorView view_;
   std::int64_t last_view_ns_ = 0;
-  std::deque<marths_Event> events_;
+  // Fixed storage, allocated here once (see dashboard_history.hpp).
+  Ring<marths_Event> events_{200};
   std::optional<marths_TestState> state_;
   std::optional<std::int64_t> running_since_;
-  std::map<std::uint64_t, Point> pending_;  // Targets waiting for their Restoring
-  std::deque<Point> points_;
-  bool excited_[6] = {};
-  std::deque<std::array<double, 3>> wake_;  // elapsed s, p99 us, max us
+  PlotHistory history_;
+  Ring<std::array<double, 3>> wake_{1000};  // elapsed s, p99 us, max us
   std::uint64_t last_step_ = 0, last_restoring_step_ = 0;
   std::map<std::string, marths_Parameter> parameters_;
 };
