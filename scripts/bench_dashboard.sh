@@ -14,10 +14,12 @@
 # after; a report taken on a busy machine says so in its first line.
 # Usage: scripts/bench_dashboard.sh [SECONDS, default 600]
 #   BENCH_BIN   where the marths binaries are (default build/bin)
+#   BENCH_DOMAIN  the DDS domain of both runs (default 89)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-600}
 bin=${BENCH_BIN:-build/bin}
+domain=${BENCH_DOMAIN:-89}
 out=runs/bench_dashboard
 rm -rf "$out"; mkdir -p "$out"
 example=deploy/examples/paper-sdof.yaml
@@ -43,7 +45,7 @@ PY
 run() {  # name [extra options]
   local name=$1; shift
   $bin/marths run "$example" --out "$out/$name" --mode realtime --no-progress \
-    --set test.domain_id=89 --set rates.control=2048 --set rates.simulation=1024 --set test.duration="$secs" \
+    --set test.domain_id="$domain" --set rates.control=2048 --set rates.simulation=1024 --set test.duration="$secs" \
     --set ground_motion.file="$PWD/$out/long_record.csv" --set controller.target_late_hold=1s "$@" \
     > "$out/$name.txt" 2>&1
 }
