@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -48,6 +49,29 @@ dds::Qos plot_qos(const std::string& partition) {
   dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 4096);
   dds_qset_partition1(q.get(), partition.c_str());
   return q;
+}
+
+// Cyclone DDS keeps a packet whose data is still needed (a sample not yet
+// taken, a fragment) at the next free place of its receive buffer and
+// reuses the buffer's space only once the buffer is replaced, so the pages
+// of a buffer become resident one after the other as the test goes on, a
+// few kB a second here. With Cyclone's default, a receive buffer of 1 MiB
+// for each of two receive threads, that was the dashboard's resident memory
+// growing by some 140 kB a minute for the first quarter of an hour. The
+// dashboard is no loop: one receive thread and a buffer of 256 KiB (two
+// ReceiveBufferChunkSize of 128 KiB) are plenty, and the same filling-in is
+// over within the first minute. Added after the chosen configuration, so
+// that it overrides only these two settings.
+std::string with_small_receive_buffers(const std::string& config) {
+  constexpr const char* kReceive =
+      "<CycloneDDS><Domain id=\"any\"><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
+      "<Sizing><ReceiveBufferSize>256KiB</ReceiveBufferSize></Sizing></Domain></CycloneDDS>";
+  std::string base = config;
+  if (base.empty()) {  // CYCLONEDDS_URI or Cyclone's defaults, as dds::Domain would have taken
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    base = uri ? uri : "";
+  }
+  return base.empty() ? std::string(kReceive) : base + "," + kReceive;
 }
 
 bool is_loopback(const std::string& a) { return a == "127.0.0.1" || a == "localhost" || a == "::1"; }
@@ -363,7 +387,7 @@ class Station {
 int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
   const TestDefinition t = load_test(o.test, o.sets);
   if (o.port < 0 || o.port > 65535) throw ConfigError(fmt::format("marths dashboard: --port {} is not a port", o.port));
-  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
+  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), with_small_receive_buffers(resolve_dds_config(o.dds_config)));
   Station station(o, t);
   const std::string token = is_loopback(o.bind) ? std::string() : random_token();
 
