@@ -57,11 +57,12 @@ dds::Qos plot_qos(const std::string& partition) {
 // of a buffer become resident one after the other as the test goes on, a
 // few kB a second here. With Cyclone's default, a receive buffer of 1 MiB
 // for each of two receive threads, that was the dashboard's resident memory
-// growing by some 140 kB a minute for the first quarter of an hour. The
-// dashboard is no loop: one receive thread and a buffer of 256 KiB (two
-// ReceiveBufferChunkSize of 128 KiB) are plenty, and the same filling-in is
-// over within the first minute. Added after the chosen configuration, so
-// that it overrides only these two settings.
+// growing by 100-150 kB a minute through the longest runs measured (14 min
+// of a test, still growing; BENCHMARKS.md). The dashboard is no loop: one
+// receive thread and a buffer of 256 KiB (two ReceiveBufferChunkSize of
+// 128 KiB) are plenty, and the same filling-in ends within the first three
+// minutes. Added after the chosen configuration, so that it overrides only
+// these two settings.
 std::string with_small_receive_buffers(const std::string& config) {
   constexpr const char* kReceive =
       "<CycloneDDS><Domain id=\"any\"><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
