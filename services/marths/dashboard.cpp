@@ -1,5 +1,6 @@
 #include "services/marths/dashboard.hpp"
 
+#include <malloc.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -386,6 +387,14 @@ class Station {
 }  // namespace
 
 int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
+  // Every block of 128 kB or more in a mapping of its own, returned to the
+  // system when freed: the snapshots' strings (100-200 kB, five a second per
+  // page). glibc otherwise raises this threshold to the largest block freed
+  // so far (here the ground motion file, read whole to hash the definition,
+  // some MB), after which the snapshots are cut out of the server threads'
+  // heaps, and their resident memory crept up by some 100 kB a minute while
+  // a page was open (BENCHMARKS.md). Set before anything large is allocated.
+  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   const TestDefinition t = load_test(o.test, o.sets);
   if (o.port < 0 || o.port > 65535) throw ConfigError(fmt::format("marths dashboard: --port {} is not a port", o.port));
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), with_small_receive_buffers(resolve_dds_config(o.dds_config)));
