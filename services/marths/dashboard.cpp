@@ -1,12 +1,13 @@
 #include "services/marths/dashboard.hpp"
 
+#include <malloc.h>
 #include <signal.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <deque>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -25,6 +26,7 @@
 #include "common/dds/security.hpp"
 #include "common/dds/topics.hpp"
 #include "services/marths/dashboard_assets.hpp"
+#include "services/marths/dashboard_history.hpp"
 #include "services/marths/monitor.hpp"
 #include "services/marths/param_client.hpp"
 
@@ -48,6 +50,30 @@ dds::Qos plot_qos(const std::string& partition) {
   dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 4096);
   dds_qset_partition1(q.get(), partition.c_str());
   return q;
+}
+
+// Cyclone DDS keeps a packet whose data is still needed (a sample not yet
+// taken, a fragment) at the next free place of its receive buffer and
+// reuses the buffer's space only once the buffer is replaced, so the pages
+// of a buffer become resident one after the other as the test goes on, a
+// few kB a second here. With Cyclone's default, a receive buffer of 1 MiB
+// for each of two receive threads, that was the dashboard's resident memory
+// growing by 100-150 kB a minute through the longest runs measured (14 min
+// of a test, still growing; BENCHMARKS.md). The dashboard is no loop: one
+// receive thread and a buffer of 256 KiB (two ReceiveBufferChunkSize of
+// 128 KiB) are plenty, and the same filling-in ends within the first three
+// minutes. Added after the chosen configuration, so that it overrides only
+// these two settings.
+std::string with_small_receive_buffers(const std::string& config) {
+  constexpr const char* kReceive =
+      "<CycloneDDS><Domain id=\"any\"><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
+      "<Sizing><ReceiveBufferSize>256KiB</ReceiveBufferSize></Sizing></Domain></CycloneDDS>";
+  std::string base = config;
+  if (base.empty()) {  // CYCLONEDDS_URI or Cyclone's defaults, as dds::Domain would have taken
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    base = uri ? uri : "";
+  }
+  return base.empty() ? std::string(kReceive) : base + "," + kReceive;
 }
 
 bool is_loopback(const std::string& a) { return a == "127.0.0.1" || a == "localhost" || a == "::1"; }
@@ -88,12 +114,6 @@ std::string random_token() {
   for (unsigned char c : b) s += fmt::format("{:02x}", c);
   return s;
 }
-
-// One plotted step: the target and what was measured for it.
-struct Point {
-  double t;
-  double x_target[6], x_meas[6], r_meas[6];
-};
 
 class Station {
  public:
@@ -144,7 +164,6 @@ class Station {
         if (std::string(s.service) == "controller" && s.loop.cycles > 0) {
           wake_.push_back({elapsed(now), static_cast<double>(s.loop.wake_late_p99_ns) / 1e3,
                            static_cast<double>(s.loop.wake_late_max_ns) / 1e3});
-          while (wake_.size() > 1000) wake_.pop_front();
         }
       }
       v.alive = info.instance_state == DDS_IST_ALIVE;
@@ -153,10 +172,7 @@ class Station {
       v.age_s = static_cast<double>(now - last_seen_[name]) / 1e9;
       if (v.age_s > 2.0 * t_.qos.lease_s + 1.0) v.alive = false;
     }
-    for (marths_Event e; event_reader_.take(e);) {
-      events_.push_back(e);
-      while (events_.size() > 200) events_.pop_front();
-    }
+    for (marths_Event e; event_reader_.take(e);) events_.push_back(e);
     for (marths_TestState s; state_reader_.take(s);) {
       if (!state_ || s.phase != state_->phase) {
         if (s.phase == marths_PHASE_RUNNING && !running_since_) running_since_ = now;
@@ -166,28 +182,12 @@ class Station {
     for (marths_Target s; target_reader_.take(s);) {
       if (s.site != t_.site) continue;
       last_step_ = s.last_step;
-      pending_[s.step] = {s.t, {}, {}, {}};
-      std::copy(std::begin(s.x), std::end(s.x), pending_[s.step].x_target);
+      history_.target(s.step, s.t, s.x);
     }
     for (marths_Restoring s; restoring_reader_.take(s);) {
       if (s.site != t_.site) continue;
-      auto it = pending_.find(s.step);
-      if (it == pending_.end()) continue;
-      Point p = it->second;
-      std::copy(std::begin(s.x_meas), std::end(s.x_meas), p.x_meas);
-      std::copy(std::begin(s.r_meas), std::end(s.r_meas), p.r_meas);
-      pending_.erase(pending_.begin(), std::next(it));
-      last_restoring_step_ = s.step;
-      // Decimation: one point per 1 / kPlotRateHz of the test's time.
-      if (!points_.empty() && p.t < points_.back().t) points_.clear();  // a new test
-      if (points_.empty() || p.t - points_.back().t >= 1.0 / kPlotRateHz - 1e-12) {
-        points_.push_back(p);
-        for (int d = 0; d < 6; ++d)
-          if (p.x_target[d] != 0.0) excited_[d] = true;
-      }
-      while (!points_.empty() && points_.back().t - points_.front().t > kMaxWindowS) points_.pop_front();
+      if (history_.restoring(s.step, s.x_meas, s.r_meas)) last_restoring_step_ = s.step;
     }
-    while (pending_.size() > 4096) pending_.erase(pending_.begin());
     for (marths_Parameter p; param_reader_.take(p);)
       if (p.test_hash == t_.hash) parameters_[p.name] = p;
     if (params_) {
@@ -244,12 +244,14 @@ class Station {
     Json plots;
     Json t = Json::array();
     std::map<int, Json> xt, xm, err, rm;
-    const double t_end = points_.empty() ? 0.0 : points_.back().t;
-    for (const Point& p : points_) {
+    const Ring<Point>& points = history_.points();
+    const double t_end = points.empty() ? 0.0 : points.back().t;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Point& p = points[i];
       if (p.t < t_end - window_s) continue;
       t.push_back(p.t);
       for (int d = 0; d < 6; ++d) {
-        if (!excited_[d]) continue;
+        if (!history_.excited(d)) continue;
         xt[d].push_back(p.x_target[d]);
         xm[d].push_back(p.x_meas[d]);
         err[d].push_back(p.x_meas[d] - p.x_target[d]);
@@ -259,13 +261,14 @@ class Station {
     plots["t"] = t;
     Json dofs = Json::object();
     for (int d = 0; d < 6; ++d) {
-      if (!excited_[d]) continue;
+      if (!history_.excited(d)) continue;
       dofs[kDof[d]] = {{"x_target", xt[d]}, {"x_meas", xm[d]}, {"error", err[d]}, {"r_meas", rm[d]}};
     }
     plots["dofs"] = dofs;
     Json wt = Json::array(), wp = Json::array(), wm = Json::array();
     const double e_end = wake_.empty() ? 0.0 : wake_.back()[0];
-    for (const auto& w : wake_) {
+    for (std::size_t i = 0; i < wake_.size(); ++i) {
+      const auto& w = wake_[i];
       if (w[0] < e_end - window_s) continue;
       wt.push_back(w[0]);
       wp.push_back(w[1]);
@@ -300,7 +303,8 @@ class Station {
         return {{"ok", true},
                 {"message", fmt::format("{}: test {} at step {}", command, kPhase[state_->phase], state_->step)}};
       }
-      for (const marths_Event& e : events_) {
+      for (std::size_t i = 0; i < events_.size(); ++i) {
+        const marths_Event& e = events_[i];
         const std::string code = e.code;
         if (e.send_time_ns >= sent && (code == "refused" || code == "config_mismatch"))
           return {{"ok", false}, {"message", fmt::format("{}: {}", e.source, e.message)}};
@@ -370,13 +374,12 @@ class Station {
   MonitorModel model_;
   MonitorView view_;
   std::int64_t last_view_ns_ = 0;
-  std::deque<marths_Event> events_;
+  // Fixed storage, allocated here once (see dashboard_history.hpp).
+  Ring<marths_Event> events_{200};
   std::optional<marths_TestState> state_;
   std::optional<std::int64_t> running_since_;
-  std::map<std::uint64_t, Point> pending_;  // Targets waiting for their Restoring
-  std::deque<Point> points_;
-  bool excited_[6] = {};
-  std::deque<std::array<double, 3>> wake_;  // elapsed s, p99 us, max us
+  PlotHistory history_;
+  Ring<std::array<double, 3>> wake_{1000};  // elapsed s, p99 us, max us
   std::uint64_t last_step_ = 0, last_restoring_step_ = 0;
   std::map<std::string, marths_Parameter> parameters_;
 };
@@ -384,9 +387,17 @@ class Station {
 }  // namespace
 
 int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
+  // Every block of 128 kB or more in a mapping of its own, returned to the
+  // system when freed: the snapshots' strings (100-200 kB, five a second per
+  // page). glibc otherwise raises this threshold to the largest block freed
+  // so far (here the ground motion file, read whole to hash the definition,
+  // some MB), after which the snapshots are cut out of the server threads'
+  // heaps, and their resident memory crept up by some 100 kB a minute while
+  // a page was open (BENCHMARKS.md). Set before anything large is allocated.
+  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   const TestDefinition t = load_test(o.test, o.sets);
   if (o.port < 0 || o.port > 65535) throw ConfigError(fmt::format("marths dashboard: --port {} is not a port", o.port));
-  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), resolve_dds_config(o.dds_config));
+  dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), with_small_receive_buffers(resolve_dds_config(o.dds_config)));
   Station station(o, t);
   const std::string token = is_loopback(o.bind) ? std::string() : random_token();
 
