@@ -32,7 +32,7 @@
 // the correction goes on being applied); after a frozen stretch the filters
 // settle for settle_s before estimation resumes. The loop freezes it on any
 // interlock (for good), a hold or resume (the test's time rate is not one),
-// a late Target (the interval is predicted), the feedforward being turned
+// a late Target (the slow-down acting or the interval's end held), the feedforward being turned
 // off or on, and at rest (too little excitation: nothing to learn, and
 // forgetting would wind P up; estimation also pauses below min_excitation).
 //

@@ -438,7 +438,13 @@ void ControllerLoop::adapt(const Vec6& target, double ff_weight) noexcept {
   Freeze why = Freeze::none;
   if (s_.machine.phase != Phase::running || s_.stopping || s_.op_rate != 1.0 || !s_.rate.settled())
     why = Freeze::hold;
-  else if (!s_.interp.has_next() || s_.pacer_rate != 1.0 || s_.held_ticks > 0)
+  // Late as the loop treats a Target: the slow-down acting, or the
+  // interval's end held. Not a prediction alone: in realtime Target(k+1)
+  // answers Restoring(k), sent at the interval's first tick, so the first
+  // tick or two of every interval are predicted by design, and the
+  // compensator's v and a follow that prediction, so phi matches the path
+  // commanded.
+  else if (s_.pacer_rate != 1.0 || s_.held_ticks > 0)
     why = Freeze::late_target;
   else if (ff_weight != 1.0)
     why = Freeze::feedforward;

@@ -11,8 +11,10 @@
 #include <deque>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "common/formats/controller_file.hpp"
 #include "services/controller/controller_loop.hpp"
@@ -235,6 +237,12 @@ struct AdaptiveRig {
   DelayGainPlant plant;
   std::uint64_t last_step = 100000, scan_tick = 0, command_tick = 0;
   bool numsub_answers = true;
+  // Ticks from Restoring(k) to Target(k+1): 0 is a numsub without latency
+  // (lockstep waits for it anyway); in realtime 1 or more, as numsub
+  // computes step k + 1 only once Restoring(k) has arrived.
+  int answer_delay = 0;
+  std::optional<std::pair<int, TargetSample>> answer{};  // due at tick count, Target
+  int tick_count = 0;
   Vec6 y{};
 
   TargetSample target(std::uint64_t k) const {
@@ -262,8 +270,12 @@ struct AdaptiveRig {
     s.stroke = s.ext = y;
     TickOutputs out;
     Status st = loop.read(s, out);
-    if (out.restoring && numsub_answers && out.restoring_step < last_step) {
-      EXPECT_EQ(loop.offer_target(target(out.restoring_step + 1)), Accept::ok);
+    ++tick_count;
+    if (out.restoring && numsub_answers && out.restoring_step < last_step)
+      answer = {tick_count + answer_delay, target(out.restoring_step + 1)};
+    if (answer && answer->first <= tick_count) {
+      EXPECT_EQ(loop.offer_target(answer->second), Accept::ok);
+      answer.reset();
     }
     if (st == Status::next) {
       loop.commit_targets();
@@ -301,6 +313,29 @@ TEST(AdaptiveStrokeInTheLoop, LearnsThePlantBeneathTheFeedforward) {
     // The loop's target is interpolated linearly between steps (1024 Hz) and
     // its a is stepwise: the values are those of the sampled signal, close
     // to the analytic ones.
+    const Vec3 x = rig.plant.exact(i);
+    EXPECT_NEAR(a.coefficients()[i][0], x[0], 4e-3) << i;
+    EXPECT_NEAR(a.coefficients()[i][1], x[1], 5e-5) << i;
+  }
+}
+
+// In realtime Target(k+1) answers Restoring(k), which the loop sends at the
+// interval's first tick: that tick is predicted in every interval, by
+// design, and nothing is late for the loop. The adaptation learns through
+// it as in lockstep.
+TEST(AdaptiveStrokeInTheLoop, AdaptsInRealtimeWhenNumsubAnswersAtTheNextTick) {
+  LoopParams p = test_fixtures::small_box_loop_params(kHash, false);
+  ControllerLoop loop = adaptive_loop(p);
+  AdaptiveRig rig{loop, DelayGainPlant({0.9, 1.0, 1.1, 1.0, 0.95, 1.0}, {8, 4, 0, 12, 6, 0})};
+  rig.answer_delay = 1;
+  rig.start();
+  rig.ticks(20 * 4096);
+  EXPECT_EQ(loop.state().late_targets, 0u);
+  const AdaptiveStroke& a = loop.adaptive();
+  EXPECT_EQ(a.first_frozen(Freeze::late_target), 0u);
+  EXPECT_EQ(a.frozen(), Freeze::none);
+  EXPECT_GT(a.updates(), 0u);
+  for (int i = 0; i < 6; ++i) {
     const Vec3 x = rig.plant.exact(i);
     EXPECT_NEAR(a.coefficients()[i][0], x[0], 4e-3) << i;
     EXPECT_NEAR(a.coefficients()[i][1], x[1], 5e-5) << i;
