@@ -16,8 +16,9 @@
 // the wrong size, with a non-finite value or with a tick going backwards.
 // Command tick 0 is the plant's start command (where the rig reported it
 // was). The emulator's own interlock is reported as status 1; --drill-status
-// makes the target report a status of its own from a command on, to rehearse
-// what the operator sees. It stops on SIGTERM or SIGINT, or when no command
+// makes the target report a status of its own from a command on, and
+// --drill-die-at makes it die (SIGKILL) at a command, to rehearse what the
+// operator sees. It stops on SIGTERM or SIGINT, or when no command
 // has come for qos.step_timeout after the first (or qos.start_timeout x 3
 // before it).
 // --instrument-log adds the lab's reference instrument beside the target (an
@@ -64,6 +65,7 @@ struct Options {
   std::vector<std::string> sets;
   double drill_status = 0.0;
   std::uint64_t drill_at = 0;
+  std::uint64_t drill_die_at = 0;
   std::string instrument_log;
   double instrument_clock = 0.0, instrument_rate = 100.0;
   std::uint64_t instrument_seed = 7;
@@ -153,7 +155,8 @@ class Rig {
         peer_(udp::make_endpoint(o.peer.empty() ? t.plant.udp.rig_host : o.peer, t.plant.udp.local_port)),
         hw_(plant::make_emulator(t)),
         drill_status_(o.drill_status),
-        drill_at_(o.drill_at) {
+        drill_at_(o.drill_at),
+        drill_die_at_(o.drill_die_at) {
     const std::string host = o.bind.empty() ? t.plant.udp.target.substr(0, t.plant.udp.target.rfind(':')) : o.bind;
     socket_ = std::make_unique<udp::Socket>(host, ntohs(self_.addr.sin_port));
     hw_->configure();
@@ -289,6 +292,9 @@ class Rig {
   }
 
   void apply(const udp::Command& c) noexcept {
+    // A target that loses its power: gone at once, this command unanswered,
+    // exactly as SIGKILL from outside, but at a tick a test can choose.
+    if (drill_die_at_ > 0 && c.tick >= drill_die_at_) raise(SIGKILL);
     if (drill_at_ > 0 && c.tick >= drill_at_) drilling_ = true;
     // The target's own interlock (a drill, or the emulator's): it holds, and
     // says so in every scan.
@@ -338,6 +344,7 @@ class Rig {
   std::unique_ptr<udp::Socket> socket_;
   double drill_status_;
   std::uint64_t drill_at_;
+  std::uint64_t drill_die_at_;
   bool drilling_ = false;
   std::int64_t period_ns_ = 0, first_wait_ns_ = 0, idle_ns_ = 0, last_command_ns_ = 0;
   plant::HardwareScan scan_{};
@@ -370,6 +377,8 @@ int main(int argc, char** argv) {
   app.add_option("--peer", o.peer, "the plant's host (default: plant.udp.rig_host)");
   app.add_option("--drill-status", o.drill_status, "a drill: report this nonzero status (the target's own interlock)");
   app.add_option("--drill-at", o.drill_at, "a drill: from this command tick on (with --drill-status)");
+  app.add_option("--drill-die-at", o.drill_die_at,
+                 "a drill: the target dies (SIGKILL) when the command of this tick comes, unanswered");
   app.add_option("--instrument-log", o.instrument_log,
                  "an emulated reference instrument beside the rig, logging the true pose within instrument.*_accuracy "
                  "to this csv on its own clock");

@@ -32,6 +32,12 @@ RAMP_V, RAMP_A, RAMP_HOLD = 0.005, 0.05, 0.25  # controller.ramp_* defaults
 COMMAND_BYTES = 56  # the default layout: [tick, stroke_cmd_0..5], float64
 
 
+# The killed-rig tests: marths-rig --drill-die-at this command tick (step
+# 3000 at 4 ticks a step, between the response's zero crossings at steps
+# 2750 and 3280, about 2.5 mm from rest).
+DIE_AT_TICK = 12000
+
+
 def udp_args(out, domain, target, local_port, *sets, duration=5):
     """`marths run` of the UDP example in lockstep, the target at `target`
     (HOST:PORT), the plant on `local_port`."""

@@ -13,8 +13,8 @@ changed from the terminal while it runs (`marths ctl get|set`), DDS domain
 - the command has no step at that tick: a lockstep run is reproducible, so
   the twin's command is the run's without the change, equal to it up to
   the change's tick; their difference, the change's own part of the
-  command, grows along the ramp, by at most 1/50 of what it reaches in
-  any one tick (an unramped change would put all of it into one);
+  command, grows along the ramp, by at most 1/10 of what it reaches in
+  any one tick (an unramped change would put about all of it into one);
 - a hold and a resume after it still let the run complete.
 """
 import json
@@ -147,15 +147,16 @@ class Parameters(lib.TmpDirTest):
             self.assertNotEqual(r.returncode, 0)
             self.assertIn("controller.nope: no such parameter in this test", r.stderr)
 
-            r = ctl(test_yaml, "set", "controller.feedback_gain_scale", "0.5")
+            # To 0: the whole feedback, the largest change there is.
+            r = ctl(test_yaml, "set", "controller.feedback_gain_scale", "0")
             self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-            self.assertIn("controller.feedback_gain_scale 1 -> 0.5 1 at step", r.stdout)
+            self.assertIn("controller.feedback_gain_scale 1 -> 0 1 at step", r.stdout)
             changed_at = int(re.search(r"at step (\d+)", r.stdout).group(1))
             got = ctl(test_yaml, "get")
             self.assertEqual(got.returncode, 0, got.stderr)
             gain_line = [ln for ln in got.stdout.splitlines() if ln.startswith("controller.feedback_gain_scale ")]
             self.assertEqual(len(gain_line), 1)
-            self.assertTrue(gain_line[0].startswith("controller.feedback_gain_scale 0.5 1 [0, 1]"), gain_line[0])
+            self.assertTrue(gain_line[0].startswith("controller.feedback_gain_scale 0 1 [0, 1]"), gain_line[0])
             self.assertIn("; was 1 until step", gain_line[0])
 
             # A hold and a resume once the ramp is over, so that the run is
@@ -187,7 +188,7 @@ class Parameters(lib.TmpDirTest):
         changes = s["parameter_changes"]
         self.assertEqual(len(changes), 1, changes)
         c = changes[0]
-        self.assertEqual((c["name"], c["old"], c["new"], c["source"]), ("controller.feedback_gain_scale", 1.0, 0.5,
+        self.assertEqual((c["name"], c["old"], c["new"], c["source"]), ("controller.feedback_gain_scale", 1.0, 0.0,
                                                                         "controller"))
         self.assertEqual(c["step"], changed_at)
         self.assertGreater(c["step"], 0)
@@ -204,7 +205,7 @@ class Parameters(lib.TmpDirTest):
         changed = [i for i, n in enumerate(names) if n == "controller.feedback_gain_scale" and seq[i] != 0]
         self.assertEqual(len(changed), 1, names)
         i = changed[0]
-        self.assertEqual(float(p["value"].ravel()[i]), 0.5)
+        self.assertEqual(float(p["value"].ravel()[i]), 0.0)
         self.assertEqual(float(p["previous"].ravel()[i]), 1.0)
         self.assertEqual(int(p["step"].ravel()[i]), c["step"])
         self.assertGreater(int(p["change_time_ns"].ravel()[i]), 0)
@@ -229,9 +230,13 @@ class Parameters(lib.TmpDirTest):
         per_tick = np.abs(np.diff(d, axis=0)).max(axis=0)
         print(f"gain change at step {c['step']} tick {change_tick}: the change's part of the command reaches "
               f"{reached} m over the ramp, by at most {per_tick} m a tick", file=sys.stderr)
+        # Once the runs differ, their 24-bit sensors (LSB 3-6 nm) round
+        # differently, and the feedback answers each such LSB in the tick:
+        # 1.5-3.5 nm a tick, whatever the change. The ramp's own share is
+        # 1.5 / 2048 of what it reaches a tick; a step would be most of it.
         for a in range(6):
             self.assertGreater(reached[a], 0.0, f"actuator {a}: the change moved nothing")
-            self.assertLessEqual(per_tick[a], reached[a] / 50, f"actuator {a}: a step of {per_tick[a]} m")
+            self.assertLessEqual(per_tick[a], reached[a] / 10, f"actuator {a}: a step of {per_tick[a]} m")
 
 
 if __name__ == "__main__":

@@ -61,15 +61,24 @@ class Rig(unittest.TestCase):
     def test_rig_killed_holds_and_ramps(self):
         base = 25424
         out = lib.fresh_dir("rig_killed")
-        proc = subprocess.Popen(udp_args(out, 182, base, duration=8), stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True)
-        pid = lib.wait_for_child(proc, "marths-rig")
-        lib.wait_for_step(out, proc, 3000)  # moving by then (about 2.5 mm)
-        os.kill(pid, signal.SIGKILL)
-        # Stand where the target was (its port is free once it is dead) and
-        # take what the plant sends: the hold and the ramp.
-        got = rig.take_commands(rig.bind_when_free("127.0.0.1", base, tries=200))
-        output, _ = proc.communicate(timeout=150)
+        # The rig dies (SIGKILL) at the command of tick 12000, step 3000,
+        # about 2.5 mm from rest, whatever the machine's load.
+        target = subprocess.Popen(rig.rig_args(f"127.0.0.1:{base}", base + 1, "--drill-die-at", str(rig.DIE_AT_TICK),
+                                               sets=["test.duration=8", "test.domain_id=182"]),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(udp_args(out, 182, base, "plant.udp.start_rig=false", duration=8),
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            self.assertEqual(target.wait(timeout=150), -signal.SIGKILL, "marths-rig died of its drill")
+            # Stand where the target was (its port is free once it is dead)
+            # and take what the plant sends: the hold and the ramp.
+            got = rig.take_commands(rig.bind_when_free("127.0.0.1", base, tries=200))
+            output, _ = proc.communicate(timeout=150)
+        finally:
+            for p in (target, proc):
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
         rig.check_rig_killed(self, out, proc.returncode, output, got, f"127.0.0.1:{base}", ("127.0.0.1", base + 1))
 
     def test_foreign_sender_is_refused_and_moves_nothing(self):

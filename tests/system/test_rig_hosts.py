@@ -142,9 +142,9 @@ class RigHosts:
         print(f"--- {name}: exit {r.returncode}\n{r.stdout}{r.stderr}--- rig\n{log}", flush=True)
         return r.returncode, r.stdout + r.stderr, out, log
 
-    def start_run(self, name, domain, duration):
+    def start_run(self, name, domain, duration, *rig_extra):
         out = self.path(name)
-        target = self.start_rig(name)
+        target = self.start_rig(name, *rig_extra)
         proc = subprocess.Popen(self.run_args(out, domain, duration), stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
         return out, target, proc
@@ -153,21 +153,18 @@ class RigHosts:
 class RigHostsTest(unittest.TestCase):
     def test_rig_killed_holds_and_ramps(self):
         with RigHosts("rk") as h:
-            out, target, proc = h.start_run("killed", 216, duration=8)
+            # The rig dies (SIGKILL) at the command of tick 12000, step
+            # 3000: between two zero crossings of the response (steps 2750
+            # and 3280), about 2.5 mm from rest, whatever the machine's load.
+            out, target, proc = h.start_run("killed", 216, 8, "--drill-die-at", str(rig.DIE_AT_TICK))
             # Ready to stand where the target was, on the rig host, as soon
-            # as its port is free, so that the kill follows the step at once.
+            # as its port is free.
             got_file = h.path("after_the_fault.json")
             listener = subprocess.Popen(h.on("rig") + ["/usr/bin/python3", TESTLIB, "listen", RIG_ADDR, str(RIG_PORT),
                                                       got_file], stdout=subprocess.PIPE, text=True)
             try:
                 self.assertEqual(listener.stdout.readline().strip(), "ready")
-                # Between two zero crossings of the response (steps 2750 and
-                # 3280), about 2 mm from rest.
-                lib.wait_for_step(out, proc, 2900, prefix=h.on("lab"))
-                with open(f"/proc/{target.pid}/cmdline", "rb") as f:
-                    self.assertEqual(os.path.basename(f.read().split(b"\0")[0].decode()), "marths-rig")
-                target.kill()
-                target.wait()
+                self.assertEqual(target.wait(timeout=150), -signal.SIGKILL, "marths-rig died of its drill")
                 self.assertEqual(listener.wait(timeout=60), 0)
                 output, _ = proc.communicate(timeout=150)
             finally:
