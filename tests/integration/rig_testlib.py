@@ -59,6 +59,14 @@ def rig_args(target, local_port, *extra, sets=()):
     return args + list(extra)
 
 
+def kill_left(*procs):
+    """Kills and reaps whichever of `procs` still runs (a test's cleanup)."""
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
 def fault_tick(s):
     """The command the watchdog left unanswered, from its Event."""
     message = events(s, "watchdog", "plant")[0]["message"]

@@ -75,10 +75,7 @@ class Rig(unittest.TestCase):
             got = rig.take_commands(rig.bind_when_free("127.0.0.1", base, tries=200))
             output, _ = proc.communicate(timeout=150)
         finally:
-            for p in (target, proc):
-                if p.poll() is None:
-                    p.kill()
-                    p.wait()
+            rig.kill_left(target, proc)
         rig.check_rig_killed(self, out, proc.returncode, output, got, f"127.0.0.1:{base}", ("127.0.0.1", base + 1))
 
     def test_foreign_sender_is_refused_and_moves_nothing(self):

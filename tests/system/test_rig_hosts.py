@@ -168,10 +168,7 @@ class RigHostsTest(unittest.TestCase):
                 self.assertEqual(listener.wait(timeout=60), 0)
                 output, _ = proc.communicate(timeout=150)
             finally:
-                for p in (proc, listener):
-                    if p.poll() is None:
-                        p.kill()
-                        p.wait()
+                rig.kill_left(proc, listener)
                 listener.stdout.close()
             print(output)
             with open(got_file) as f:
