@@ -15,7 +15,10 @@
 #endif
 
 #ifdef MARTHS_ALLOC_HOOK
-#include <sanitizer/allocator_interface.h>
+// Declared here rather than from <sanitizer/allocator_interface.h>: GCC's
+// libasan has the function, but GCC does not ship that header (clang does).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 #else
 extern "C" {
 void* __libc_malloc(std::size_t);
