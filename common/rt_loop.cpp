@@ -48,6 +48,21 @@ std::vector<std::string> configure_current_thread(const ThreadOptions& o) {
   return warnings;
 }
 
+std::string keep_off_cpus(const std::vector<int>& cpus) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return fmt::format("CPUs unknown: {}", std::strerror(errno));
+  for (int c : cpus)
+    if (c >= 0 && c < CPU_SETSIZE) CPU_CLR(c, &set);
+  if (CPU_COUNT(&set) == 0) return "no CPU but the loops' allowed: left where it is";
+  if (sched_setaffinity(0, sizeof(set), &set) != 0)
+    return fmt::format("keeping off the loops' CPUs refused: {}", std::strerror(errno));
+  std::string on;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) on += (on.empty() ? "" : ",") + std::to_string(c);
+  return "on CPU " + on;
+}
+
 bool fifo_allowed() {
   bool ok = false;
   std::thread probe([&ok] {

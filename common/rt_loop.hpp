@@ -28,6 +28,14 @@ struct ThreadOptions {
 // node can say clearly that it runs without real-time guarantees.
 std::vector<std::string> configure_current_thread(const ThreadOptions& options);
 
+// Moves the calling thread, and so every thread it creates afterwards, off
+// `cpus` (the loops' CPUs), onto the other CPUs it may use. For a process
+// that is no loop beside the loops (the dashboard): a thread of normal
+// priority cannot preempt a SCHED_FIFO loop, but one woken on the loop's CPU
+// runs in the loop's idle time and takes its caches. Returns what was done,
+// or why nothing was (no other CPU allowed, or the call refused).
+std::string keep_off_cpus(const std::vector<int>& cpus);
+
 // Whether this process may use SCHED_FIFO (tried on a short-lived thread).
 bool fifo_allowed();
 

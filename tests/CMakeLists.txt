@@ -78,9 +78,11 @@ target_link_libraries(test_recorder PRIVATE marths_recorder_file)
 
 marths_test(test_monitor unit integration/test_monitor.cpp ${PROJECT_SOURCE_DIR}/services/marths/monitor.cpp)
 target_link_libraries(test_monitor PRIVATE marths_dds)
-# The dashboard's plot history: fixed storage, nothing allocated per sample.
+# The dashboard's plot history: fixed storage, nothing allocated per sample;
+# its plots as JSON, read back by nlohmann.
 marths_test(test_dashboard_history unit unit/test_dashboard_history.cpp unit/alloc_counter.cpp)
 target_include_directories(test_dashboard_history PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(test_dashboard_history PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
 # The recorder, monitor and report end to end, read back by h5py (an
 # independent reader), one DDS domain per test (61..67).

@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -20,6 +22,7 @@
 
 #include "common/clock.hpp"
 #include "common/config.hpp"
+#include "common/rt_loop.hpp"
 #include "common/dds/dds.hpp"
 #include "common/dds/node.hpp"
 #include "common/dds/qos.hpp"
@@ -40,7 +43,6 @@ void on_signal(int) { g_stop = 1; }
 
 const char* kPhase[] = {"idle", "armed", "running", "held", "ramp-down", "done", "aborted"};
 const char* kSeverity[] = {"info", "warning", "error", "fatal"};
-const char* kDof[] = {"x", "y", "z", "rx", "ry", "rz"};
 
 // A best-effort reader: it never slows a reliable writer of the loop down
 // (a dashboard that falls behind loses samples of its plots, nothing else).
@@ -200,8 +202,10 @@ class Station {
     }
   }
 
-  // What the page shows, as JSON; the plots over the last `window_s`.
-  std::string snapshot(double window_s) {
+  // What the page shows, as JSON, appended to `out`; the plots over the
+  // last `window_s`. A caller that keeps `out` (a page's event stream)
+  // reuses its storage from one snapshot to the next.
+  void snapshot(double window_s, std::string& out) {
     std::lock_guard lock(mutex_);
     const std::int64_t now = monotonic_ns();
     Json j;
@@ -240,44 +244,21 @@ class Station {
                         {"change_seq", p.change_seq}, {"previous", p.previous}, {"changed_step", p.step}});
     }
     j["parameters"] = params;
-    // The plots: the window's points, every DOF the ground motion excites.
-    Json plots;
-    Json t = Json::array();
-    std::map<int, Json> xt, xm, err, rm;
-    const Ring<Point>& points = history_.points();
-    const double t_end = points.empty() ? 0.0 : points.back().t;
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const Point& p = points[i];
-      if (p.t < t_end - window_s) continue;
-      t.push_back(p.t);
-      for (int d = 0; d < 6; ++d) {
-        if (!history_.excited(d)) continue;
-        xt[d].push_back(p.x_target[d]);
-        xm[d].push_back(p.x_meas[d]);
-        err[d].push_back(p.x_meas[d] - p.x_target[d]);
-        rm[d].push_back(p.r_meas[d]);
-      }
-    }
-    plots["t"] = t;
-    Json dofs = Json::object();
-    for (int d = 0; d < 6; ++d) {
-      if (!history_.excited(d)) continue;
-      dofs[kDof[d]] = {{"x_target", xt[d]}, {"x_meas", xm[d]}, {"error", err[d]}, {"r_meas", rm[d]}};
-    }
-    plots["dofs"] = dofs;
-    Json wt = Json::array(), wp = Json::array(), wm = Json::array();
-    const double e_end = wake_.empty() ? 0.0 : wake_.back()[0];
-    for (std::size_t i = 0; i < wake_.size(); ++i) {
-      const auto& w = wake_[i];
-      if (w[0] < e_end - window_s) continue;
-      wt.push_back(w[0]);
-      wp.push_back(w[1]);
-      wm.push_back(w[2]);
-    }
-    plots["wake"] = {{"t", wt}, {"p99_us", wp}, {"max_us", wm}};
-    j["plots"] = plots;
     j["window_s"] = window_s;
-    return j.dump();
+    // The plots, the bulk of it, straight into `out`; then the rest.
+    out += "{\"plots\":";
+    append_plots_json(out, history_, wake_, window_s);
+    for (const auto& [key, value] : j.items()) {
+      fmt::format_to(std::back_inserter(out), ",\"{}\":", key);
+      out += value.dump();
+    }
+    out += '}';
+  }
+
+  std::string snapshot(double window_s) {
+    std::string out;
+    snapshot(window_s, out);
+    return out;
   }
 
   // hold | resume | abort, as `marths ctl`: the answer is the controller's
@@ -397,6 +378,8 @@ int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
   mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   const TestDefinition t = load_test(o.test, o.sets);
   if (o.port < 0 || o.port > 65535) throw ConfigError(fmt::format("marths dashboard: --port {} is not a port", o.port));
+  // Before any thread starts (DDS's, the server's): they all inherit it.
+  const std::string placement = rt::keep_off_cpus({t.realtime.controller_cpu, t.realtime.plant_cpu});
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), with_small_receive_buffers(resolve_dds_config(o.dds_config)));
   Station station(o, t);
   const std::string token = is_loopback(o.bind) ? std::string() : random_token();
@@ -457,13 +440,18 @@ int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
       }
     }
     res.set_header("Cache-Control", "no-cache");
-    res.set_chunked_content_provider("text/event-stream", [&station, &stop, window](std::size_t, httplib::DataSink& sink) {
+    // One buffer for the stream's events, kept from one to the next.
+    auto msg = std::make_shared<std::string>();
+    res.set_chunked_content_provider("text/event-stream", [&station, &stop, window, msg](std::size_t,
+                                                                                      httplib::DataSink& sink) {
       if (g_stop || (stop && stop->load())) {
         sink.done();
         return false;
       }
-      const std::string msg = "data: " + station.snapshot(window) + "\n\n";
-      if (!sink.write(msg.data(), msg.size())) return false;
+      msg->assign("data: ");
+      station.snapshot(window, *msg);
+      *msg += "\n\n";
+      if (!sink.write(msg->data(), msg->size())) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
       return true;
     });
@@ -500,6 +488,8 @@ int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
   std::thread http([&] { server.listen_after_bind(); });
   fmt::print("marths dashboard: test {} ({:016x}, domain {}) at http://{}:{}/{}\n", t.name, t.hash, t.domain_id,
              o.bind, port, token.empty() ? "" : "?token=" + token);
+  fmt::print("marths dashboard: {} (the loops: controller {}, plant {})\n", placement, t.realtime.controller_cpu,
+             t.realtime.plant_cpu);
   if (!station.no_commands().empty()) fmt::print("marths dashboard: read only: {}\n", station.no_commands());
   std::fflush(stdout);
   const std::int64_t t0 = monotonic_ns();

@@ -11,10 +11,15 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <iterator>
+#include <string>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "services/marths/dashboard.hpp"
 
@@ -126,6 +131,71 @@ inline bool PlotHistory::restoring(std::uint64_t step, const double (&x_meas)[6]
   }
   while (!points_.empty() && points_.back().t - points_.front().t > kMaxWindowS) points_.pop_front();
   return true;
+}
+
+// The plots of the page's snapshot, as a JSON object appended to `out`:
+//   {"t":[...],"dofs":{"x":{"x_target":[...],"x_meas":[...],"error":[...],
+//    "r_meas":[...]},...},"wake":{"t":[...],"p99_us":[...],"max_us":[...]}}
+// with the points of the last `window_s` of the history, every DOF the
+// ground motion excites, and the controller's wake-up lateness (elapsed s,
+// p99 us, max us) of the same window. A number that is not finite is null.
+// Written straight into `out`, without a JSON tree: a snapshot has some
+// 10 000 numbers five times a second, and a caller that keeps `out` from one
+// snapshot to the next allocates nothing once it has grown.
+inline void append_number(std::string& out, double v) {
+  if (std::isfinite(v)) fmt::format_to(std::back_inserter(out), "{}", v);
+  else out += "null";
+}
+
+inline void append_plots_json(std::string& out, const PlotHistory& history,
+                              const Ring<std::array<double, 3>>& wake, double window_s) {
+  static const char* const kDofName[] = {"x", "y", "z", "rx", "ry", "rz"};
+  const Ring<Point>& points = history.points();
+  const double t_end = points.empty() ? 0.0 : points.back().t;
+  std::size_t first = 0;
+  while (first < points.size() && points[first].t < t_end - window_s) ++first;
+  // One array of the window's points: f(point) for each.
+  auto series = [&](auto f) {
+    out += '[';
+    for (std::size_t i = first; i < points.size(); ++i) {
+      if (i > first) out += ',';
+      append_number(out, f(points[i]));
+    }
+    out += ']';
+  };
+  out += "{\"t\":";
+  series([](const Point& p) { return p.t; });
+  out += ",\"dofs\":{";
+  bool any = false;
+  for (int d = 0; d < 6; ++d) {
+    if (!history.excited(d)) continue;
+    if (any) out += ',';
+    any = true;
+    fmt::format_to(std::back_inserter(out), "\"{}\":{{\"x_target\":", kDofName[d]);
+    series([d](const Point& p) { return p.x_target[d]; });
+    out += ",\"x_meas\":";
+    series([d](const Point& p) { return p.x_meas[d]; });
+    out += ",\"error\":";
+    series([d](const Point& p) { return p.x_meas[d] - p.x_target[d]; });
+    out += ",\"r_meas\":";
+    series([d](const Point& p) { return p.r_meas[d]; });
+    out += '}';
+  }
+  out += "},\"wake\":{";
+  const double e_end = wake.empty() ? 0.0 : wake.back()[0];
+  std::size_t wfirst = 0;
+  while (wfirst < wake.size() && wake[wfirst][0] < e_end - window_s) ++wfirst;
+  const char* const kWakeName[] = {"t", "p99_us", "max_us"};
+  for (int c = 0; c < 3; ++c) {
+    if (c > 0) out += ',';
+    fmt::format_to(std::back_inserter(out), "\"{}\":[", kWakeName[c]);
+    for (std::size_t i = wfirst; i < wake.size(); ++i) {
+      if (i > wfirst) out += ',';
+      append_number(out, wake[i][c]);
+    }
+    out += ']';
+  }
+  out += "}}";
 }
 
 }  // namespace marths::launcher

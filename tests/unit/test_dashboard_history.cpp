@@ -2,17 +2,24 @@
 // DDS: the plot of the last minute, decimated, from Targets and their
 // Restoring; that its storage is fixed (nothing allocated per sample, for an
 // hour of a test at 2048 steps a second, with and without lost Restoring);
-// and what happens at a new test, a repeated Target and an out-of-order one.
+// and what happens at a new test, a repeated Target and an out-of-order one;
+// the plots as the page gets them (JSON, read back by nlohmann).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "services/marths/dashboard_history.hpp"
 #include "tests/unit/alloc_counter.hpp"
 
 namespace {
 
+using marths::launcher::append_plots_json;
 using marths::launcher::kMaxWindowS;
 using marths::launcher::kPlotRateHz;
 using marths::launcher::PlotHistory;
@@ -150,6 +157,74 @@ TEST(PlotHistory, NewTestRepeatedAndLateSamples) {
   ASSERT_TRUE(h.restoring(0, s.x_meas, s.r_meas));
   ASSERT_EQ(h.points().size(), 1u);
   EXPECT_EQ(h.points().front().t, 0.0);
+}
+
+// The plots of a snapshot: the window's points of the excited DOFs only,
+// each series as the history holds it, the error as measured less target,
+// a value that is not finite as null (JSON has no NaN), and the wake-up
+// lateness of the same window. Written a second time into the same
+// buffer, they allocate nothing.
+TEST(PlotsJson, TheWindowsPointsOfTheExcitedDofs) {
+  PlotHistory h;
+  constexpr double rate = 1000.0;  // steps a second: a point every 5 steps
+  for (std::uint64_t k = 0; k < 20000; ++k) {  // 20 s
+    const double t = static_cast<double>(k) / rate;
+    Sample s = sample(k, t);
+    s.x[2] = -2e-3 * std::cos(t);  // z moves too
+    s.x_meas[2] = s.x[2] + 3e-6;
+    if (k == 19995) s.r_meas[2] = std::numeric_limits<double>::quiet_NaN();
+    h.target(k, t, s.x);
+    ASSERT_TRUE(h.restoring(k, s.x_meas, s.r_meas));
+  }
+  Ring<std::array<double, 3>> wake(100);
+  for (int i = 0; i < 30; ++i) wake.push_back({static_cast<double>(i), 10.0 + i, 40.0 + i});
+
+  std::string out;
+  append_plots_json(out, h, wake, 2.0);
+  const nlohmann::json j = nlohmann::json::parse(out);
+  const auto& t = j.at("t");
+  const auto& p = h.points();
+  ASSERT_EQ(t.size(), 401u);  // 2 s at 200 a second, both ends
+  EXPECT_DOUBLE_EQ(t.front().get<double>(), p.back().t - 2.0);
+  EXPECT_EQ(t.back().get<double>(), p.back().t);
+  ASSERT_EQ(j.at("dofs").size(), 2u);
+  for (const char* d : {"x", "z"}) {
+    const int i = d[0] == 'x' ? 0 : 2;
+    const auto& dof = j.at("dofs").at(d);
+    for (const char* s : {"x_target", "x_meas", "error", "r_meas"}) ASSERT_EQ(dof.at(s).size(), 401u) << d << s;
+    const std::size_t first = p.size() - 401;
+    for (std::size_t n = 0; n < 401; n += 50) {
+      const auto& q = p[first + n];
+      EXPECT_EQ(dof.at("x_target")[n].get<double>(), q.x_target[i]) << d << n;  // shortest round trip: exact
+      EXPECT_EQ(dof.at("x_meas")[n].get<double>(), q.x_meas[i]) << d << n;
+      EXPECT_EQ(dof.at("error")[n].get<double>(), q.x_meas[i] - q.x_target[i]) << d << n;
+    }
+  }
+  const auto& rz = j.at("dofs").at("z").at("r_meas");
+  EXPECT_TRUE(rz[400].is_null());  // step 19995, the last point
+  EXPECT_TRUE(rz[399].is_number());
+  const auto& w = j.at("wake");
+  ASSERT_EQ(w.at("t").size(), 3u);  // 27, 28, 29 s
+  EXPECT_EQ(w.at("t")[0].get<double>(), 27.0);
+  EXPECT_EQ(w.at("p99_us")[2].get<double>(), 39.0);
+  EXPECT_EQ(w.at("max_us")[1].get<double>(), 68.0);
+
+  const std::size_t size = out.size();
+  t_allocations = 0;
+  t_counting = true;
+  out.clear();
+  append_plots_json(out, h, wake, 2.0);
+  t_counting = false;
+  EXPECT_EQ(t_allocations, 0);
+  EXPECT_EQ(out.size(), size);
+
+  // Nothing yet: empty series, no DOF.
+  out.clear();
+  append_plots_json(out, PlotHistory{}, Ring<std::array<double, 3>>(4), 10.0);
+  const nlohmann::json e = nlohmann::json::parse(out);
+  EXPECT_TRUE(e.at("t").empty());
+  EXPECT_TRUE(e.at("dofs").empty());
+  EXPECT_TRUE(e.at("wake").at("t").empty());
 }
 
 }  // namespace

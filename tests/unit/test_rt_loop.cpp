@@ -2,9 +2,12 @@
 #include "common/tick_breakdown.hpp"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
+#include <string>
 #include <thread>
 #include <utility>
+#include <vector>
 
 namespace marths {
 namespace {
@@ -159,6 +162,47 @@ TEST(ThreadOptions, RefusalsAreWarningsNotErrors) {
   // Whatever this machine allows, the call returns and names what it refused.
   const auto warnings = rt::configure_current_thread({0, -1, false});
   for (const auto& w : warnings) EXPECT_FALSE(w.empty());
+}
+
+// A thread kept off CPU c runs on the others it was allowed, and so do the
+// threads it starts; kept off every CPU it may use, it stays where it was.
+// (On a thread of its own: the test process keeps its affinity.)
+TEST(KeepOffCpus, MovesTheThreadAndItsChildrenOffTheLoopsCpus) {
+  cpu_set_t allowed;
+  ASSERT_EQ(sched_getaffinity(0, sizeof(allowed), &allowed), 0);
+  if (CPU_COUNT(&allowed) < 2) GTEST_SKIP() << "one CPU allowed: nothing to move to";
+  int loop_cpu = -1;
+  std::vector<int> all;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &allowed)) continue;
+    if (loop_cpu < 0) loop_cpu = c;
+    all.push_back(c);
+  }
+  std::string said, said_all;
+  bool child_off = false, off = false, unchanged = false;
+  std::thread([&] {
+    said_all = rt::keep_off_cpus(all);
+    cpu_set_t s;
+    sched_getaffinity(0, sizeof(s), &s);
+    unchanged = CPU_EQUAL(&s, &allowed);
+    said = rt::keep_off_cpus({loop_cpu, -1});
+    sched_getaffinity(0, sizeof(s), &s);
+    off = !CPU_ISSET(loop_cpu, &s) && CPU_COUNT(&s) == CPU_COUNT(&allowed) - 1;
+    std::thread([&] {
+      cpu_set_t c;
+      sched_getaffinity(0, sizeof(c), &c);
+      child_off = !CPU_ISSET(loop_cpu, &c);
+    }).join();
+  }).join();
+  EXPECT_TRUE(off) << said;
+  EXPECT_TRUE(child_off);
+  EXPECT_EQ(said.rfind("on CPU ", 0), 0u) << said;
+  EXPECT_EQ(said.find(std::to_string(loop_cpu) + ","), std::string::npos) << said;
+  EXPECT_TRUE(unchanged) << said_all;
+  EXPECT_NE(said_all.find("left where it is"), std::string::npos) << said_all;
+  cpu_set_t mine;
+  ASSERT_EQ(sched_getaffinity(0, sizeof(mine), &mine), 0);
+  EXPECT_TRUE(CPU_EQUAL(&mine, &allowed));
 }
 
 }  // namespace
