@@ -16,22 +16,25 @@
 #   BENCH_TIMER_S   seconds of each cyclictest alone (default 30)
 #   BENCH_PING_S    seconds of each ddsperf ping (default 20)
 #   BENCH_BIN       where the marths binaries are (default build/bin)
+#   BENCH_CORE      the loops' core (realtime.controller_cpu and plant_cpu, default 1)
+#   BENCH_OUT       where the runs go (default runs/bench)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dur=${1:-0}
 timer_s=${BENCH_TIMER_S:-30}
 ping_s=${BENCH_PING_S:-20}
-out=runs/bench
+out=${BENCH_OUT:-runs/bench}
 rm -rf "$out"; mkdir -p "$out"
 bin=${BENCH_BIN:-build/bin}
 example=deploy/examples/paper-sdof.yaml
-core=1   # the controller's and the plant's core (realtime.controller_cpu)
+core=${BENCH_CORE:-1}   # the controller's and the plant's core
 
 busy() {  # other processes using CPU now: the reason a report is not idle
   ps -eo pcpu=,pid=,comm= --sort=-pcpu | awk -v self=$$ '$1 > 5 && $2 != self && $3 != "ps" {print $3 " " $1 "%"}' | head -5 | paste -sd, -
 }
 cut -d' ' -f1-3 /proc/loadavg > "$out/load_before.txt"
 busy > "$out/busy_before.txt" || true
+echo "$core" > "$out/core.txt"
 
 cat > "$out/loopback.xml" <<XML
 <CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
@@ -58,7 +61,7 @@ done
 run() {  # name mode control sim
   echo "bench: marths run $2 control $3 Hz sim $4 Hz" >&2
   $bin/marths run "$example" --out "$out/$1" --mode "$2" --no-progress \
-    --set test.domain_id=90 --set rates.control=$3 --set rates.simulation=$4 --set test.duration=$dur \
+    --set test.domain_id=90 --set realtime.controller_cpu=$core --set realtime.plant_cpu=$core --set rates.control=$3 --set rates.simulation=$4 --set test.duration=$dur \
     > "$out/$1.txt" 2>&1 || true
 }
 run rt2048 realtime 2048 1024

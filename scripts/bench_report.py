@@ -103,6 +103,8 @@ if not idle:
           + (f", busy: {busy}" if busy else "") + ". Do not conclude from this report.**\n")
 print(f"Machine: {cpu()}, {os.cpu_count()} cores, kernel {platform.release()}; run as uid {os.getuid()}. "
       f"Load average before {before or '?'}, after {after or '?'}.\n")
+core = read(f"{out}/core.txt") or "1"
+print(f"The loops' core (and cyclictest's): CPU {core}.\n")
 
 print("Timer alone (cyclictest, SCHED_FIFO 80, the loop's core):\n")
 print("| period µs | wake-ups | lateness p50/p99/max µs | later than one period | rate |")
