@@ -62,10 +62,21 @@ int dds_recv_priority(Mode mode, const TestDefinition& t) {
   return t.realtime.priority - 5;
 }
 
+// Why: the kernel's default preemption model is "none" (Debian's and this
+// VM's), so a SCHED_FIFO loop woken on a CPU where a thread of normal
+// priority is inside a long system call (a file write of the recorder, a
+// page fault, a large copy) waits until that call reaches a preemption
+// point. With nothing else on the loops' CPUs there is no such call there.
+std::string keep_off_loop_cpus(Mode mode, const TestDefinition& t) {
+  if (mode != Mode::realtime) return {};
+  return rt::keep_off_cpus({t.realtime.controller_cpu, t.realtime.plant_cpu});
+}
+
 Node::Node(std::string service, const NodeOptions& options)
     : service_(std::move(service)),
       test_(load_test(options.test, options.sets)),
       mode_(parse_mode(options.mode)),
+      placement_(keep_off_loop_cpus(mode_, test_)),
       domain_(static_cast<dds_domainid_t>(test_.domain_id),
               resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_))),
       participant_(security::make_participant(static_cast<dds_domainid_t>(test_.domain_id), options.security, service_)),
@@ -79,7 +90,9 @@ Node::Node(std::string service, const NodeOptions& options)
       event_topic_(participant_, topic::kEvent),
       status_writer_(participant_, status_topic_, qos::status(test_.name, 2.0 * test_.qos.lease_s)),
       event_writer_(participant_, event_topic_, qos::event(test_.name)),
-      control_reader_(participant_, control_topic_, qos::state(test_.name)) {}
+      control_reader_(participant_, control_topic_, qos::state(test_.name)) {
+  if (!placement_.empty()) log("threads but the loop's: " + placement_);
+}
 
 Node::~Node() { stop_status(); }
 

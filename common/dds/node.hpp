@@ -62,6 +62,12 @@ std::string resolve_dds_config(const std::string& choice, int recv_priority = 0)
 // realtime where FIFO is allowed.
 int dds_recv_priority(Mode mode, const TestDefinition& t);
 
+// In realtime mode, moves the calling thread, and every thread it starts
+// afterwards, off the loops' CPUs (realtime.controller_cpu, plant_cpu) when
+// the machine has others; the loop threads pin themselves back onto theirs.
+// Returns where the threads now run (empty in lockstep: nothing moved).
+std::string keep_off_loop_cpus(Mode mode, const TestDefinition& t);
+
 // Counters of one endpoint that the service updates itself (real-time safe:
 // relaxed atomics), besides the DDS statuses read by the status thread.
 struct EndpointStats {
@@ -75,6 +81,7 @@ class Node {
   std::string service_;
   TestDefinition test_;
   Mode mode_;
+  std::string placement_;  // keep_off_loop_cpus: before the domain, whose threads inherit it
   dds::Domain domain_;
   dds::Participant participant_;
 

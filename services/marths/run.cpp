@@ -90,6 +90,9 @@ int run(const RunOptions& options) {
   }
   const TestDefinition t = load_test(o.test, sets);
   const Mode mode = parse_mode(o.mode);
+  // The launcher's own threads and what it starts (the services apply it
+  // again themselves, the loops pin back onto their CPUs): see keep_off_loop_cpus.
+  (void)keep_off_loop_cpus(mode, t);
   check_mode_allowed(t, mode);
   // Check the record here, before any service starts, so a bad file is
   // reported once and clearly.
