@@ -3,7 +3,8 @@
 # own timer does, in one invocation on this host.
 #   1. cyclictest alone on the controller's core at each loop period
 #      (488, 244, 122 us): the rate of wake-ups later than one period;
-#   2. ddsperf ping-pong on loopback at 2048, 4096 and 8192 Hz;
+#   2. ddsperf ping-pong on loopback at 2048, 4096 and 8192 Hz (and at 4096
+#      Hz with waitsets, the loops' way of waiting);
 #   3. the paper example in realtime at control 2048, 4096 and 8192 Hz
 #      (simulation 1024 Hz), and once in lockstep at 4096 Hz;
 #   4. the 4096 Hz run again with cyclictest beside it on the same core at a
@@ -57,6 +58,15 @@ for rate in 2048 4096 8192; do
   CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D "$ping_s" -i 91 ping ${rate}Hz > "$out/ddsperf_ping_$rate.txt" 2>&1 || true
   wait $pong || true
 done
+
+# The same at 4096 Hz with both ends on a waitset, as the loops wait
+# (ddsperf's default is a listener, called on Cyclone's receive thread).
+echo "bench: ddsperf ping-pong at 4096 Hz, waitset, $ping_s s" >&2
+CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D $((ping_s + 2)) -i 91 pong waitset > "$out/ddsperf_pong_4096_waitset.txt" 2>&1 &
+pong=$!
+sleep 1
+CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D "$ping_s" -i 91 ping 4096Hz waitset > "$out/ddsperf_ping_4096_waitset.txt" 2>&1 || true
+wait $pong || true
 
 run() {  # name mode control sim
   echo "bench: marths run $2 control $3 Hz sim $4 Hz" >&2

@@ -130,6 +130,10 @@ for rate in (2048, 4096, 8192):
         continue
     ping[rate] = d
     print(f"| {rate} | {d['p50']:.0f} | {d['p99']:.0f} ({d['p99_worst']:.0f}) | {d['max']:.0f} |")
+d = ddsperf(f"{out}/ddsperf_ping_4096_waitset.txt")
+if d:
+    ping["4096_waitset"] = d
+    print(f"| 4096, waitset | {d['p50']:.0f} | {d['p99']:.0f} ({d['p99_worst']:.0f}) | {d['max']:.0f} |")
 
 print("\nThe loop (paper example, controller and plant SCHED_FIFO 80 on the same core):\n")
 print("| run | steps | RMS % | overruns ctl/plant of ticks | overrun rate | ÷ timer's late rate "
@@ -201,3 +205,6 @@ if lat and 4096 in ping:
     print(f"\nLockstep round trip (command → DAQ through the plant process) p99 {lat['p99_us']:.0f} µs "
           f"÷ ddsperf ping-pong p99 at 4096 Hz {ping[4096]['p99']:.0f} µs = "
           f"{ratio(lat['p99_us'], ping[4096]['p99'])}.")
+    if "4096_waitset" in ping:
+        print(f"Against ddsperf on waitsets at 4096 Hz (p99 {ping['4096_waitset']['p99']:.0f} µs): "
+              f"{ratio(lat['p99_us'], ping['4096_waitset']['p99'])}.")
