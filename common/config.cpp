@@ -613,7 +613,9 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
         const Array6 snr = s.array6("snr", Array6{80, 80, 80, 80, 80, 80}, "level", 20.0, 200.0);
         for (std::size_t i = 0; i < 6; ++i) c.noise_std[i] = noise_std_from_snr(c.range[i], snr[i]);
       } else {
-        c.noise_std = s.array6("noise_std", *noise, dim, 0.0, 1e9);
+        // Here noise_std is given, or noise is: the LBCB's channels have no
+        // default of their own (noise == nullptr), and their given value needs none.
+        c.noise_std = s.array6("noise_std", noise ? *noise : Array6{}, dim, 0.0, 1e9);
       }
       c.bits = static_cast<int>(s.integer("bits", 16, 2, 24));
       s.finish();

@@ -37,6 +37,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -271,7 +272,9 @@ class Controller {
         node_.log(fmt::format("slow-down for late Targets off: {} control ticks per step, fewer than {} (a late "
                               "Target holds the interval's end at once)", n_, kMinSlowDownTicks));
       }
-      rt::PeriodicLoop loop(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
+      // A member, not a local: the node's status thread, and the last
+      // status that stop_and_report publishes, read it after the loop ends.
+      rt::PeriodicLoop& loop = rt_loop_.emplace(static_cast<std::int64_t>(std::llround(1e9 / t_.control_rate_hz)), 0);
       node_.watch_loop(loop);
       loop.run([this](std::uint64_t cycle) noexcept {
         breakdown_.begin(monotonic_ns());
@@ -934,6 +937,7 @@ class Controller {
   }
 
   Node& node_;
+  std::optional<rt::PeriodicLoop> rt_loop_;  // realtime mode, from the loop's start
   const TestDefinition& t_;
   const int n_;
   ControllerLoop loop_;  // the chain of a tick; the loop thread's once started
