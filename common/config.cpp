@@ -687,6 +687,7 @@ TestDefinition load_test(const std::filesystem::path& file, const std::vector<st
     t.realtime.plant_cpu = static_cast<int>(f.integer("plant_cpu", 1, -1, 1023));
     t.realtime.numsub_cpu = static_cast<int>(f.integer("numsub_cpu", -1, -1, 1023));
     t.realtime.lock_memory = f.boolean("lock_memory", true);
+    t.realtime.keep_off_loop_cpus = f.boolean("keep_off_loop_cpus", true);
     f.finish();
   }
   {

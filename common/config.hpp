@@ -262,6 +262,9 @@ struct TestDefinition {
     int plant_cpu = 1;
     int numsub_cpu = -1;        // -1: not pinned
     bool lock_memory = true;
+    // Every other thread of the services (DDS's, status, numsub, recorder,
+    // launcher) off controller_cpu and plant_cpu, where the machine has others.
+    bool keep_off_loop_cpus = true;
   } realtime;
 
   // `marths sysid` (section sysid, optional): the excitation that

@@ -6,7 +6,9 @@
 #   2. ddsperf ping-pong on loopback at 2048, 4096 and 8192 Hz (and at 4096
 #      Hz with waitsets, the loops' way of waiting);
 #   3. the paper example in realtime at control 2048, 4096 and 8192 Hz
-#      (simulation 1024 Hz), and once in lockstep at 4096 Hz;
+#      (simulation 1024 Hz), at 4096 Hz once more with the services' other
+#      threads allowed on the loops' core (realtime.keep_off_loop_cpus false),
+#      and once in lockstep at 4096 Hz;
 #   4. the 4096 Hz run again with cyclictest beside it on the same core at a
 #      higher priority (what the loop makes the kernel do to a thread above it).
 # The report also says where each realtime run's ticks went (the loops' breakdown
@@ -68,14 +70,20 @@ sleep 1
 CYCLONEDDS_URI="file://$PWD/$out/loopback.xml" ddsperf -D "$ping_s" -i 91 ping 4096Hz waitset > "$out/ddsperf_ping_4096_waitset.txt" 2>&1 || true
 wait $pong || true
 
-run() {  # name mode control sim
-  echo "bench: marths run $2 control $3 Hz sim $4 Hz" >&2
-  $bin/marths run "$example" --out "$out/$1" --mode "$2" --no-progress \
-    --set test.domain_id=90 --set realtime.controller_cpu=$core --set realtime.plant_cpu=$core --set rates.control=$3 --set rates.simulation=$4 --set test.duration=$dur \
-    > "$out/$1.txt" 2>&1 || true
+run() {  # name mode control sim [more marths run options]
+  local name=$1 mode=$2 control=$3 sim=$4
+  shift 4
+  echo "bench: marths run $mode control $control Hz sim $sim Hz $*" >&2
+  $bin/marths run "$example" --out "$out/$name" --mode "$mode" --no-progress \
+    --set test.domain_id=90 --set realtime.controller_cpu=$core --set realtime.plant_cpu=$core \
+    --set rates.control=$control --set rates.simulation=$sim --set test.duration=$dur "$@" \
+    > "$out/$name.txt" 2>&1 || true
 }
 run rt2048 realtime 2048 1024
 run rt4096 realtime 4096 1024
+# The same with the other threads free to run on the loops' core, as before
+# realtime.keep_off_loop_cpus: what keeping them off gives.
+run rt4096_shared realtime 4096 1024 --set realtime.keep_off_loop_cpus=false
 run rt8192 realtime 8192 1024
 run lockstep4096 lockstep 4096 1024
 

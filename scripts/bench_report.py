@@ -140,7 +140,8 @@ print("| run | steps | RMS % | overruns ctl/plant of ticks | overrun rate | ÷ t
       "| deadline missed offered/requested (Command, DAQ, Target, Restoring) | ctl wake-up late p99/max µs "
       "| cmd→DAQ round trip p50/p99/max µs |")
 print("|---|---|---|---|---|---|---|---|---|")
-rows = [("rt2048", 2048), ("rt4096", 4096), ("rt8192", 8192), ("rt4096_beside", 4096), ("lockstep4096", None)]
+rows = [("rt2048", 2048), ("rt4096", 4096), ("rt4096_shared", 4096), ("rt8192", 8192), ("rt4096_beside", 4096),
+        ("lockstep4096", None)]
 for name, rate in rows:
     s = summary(name)
     if not s:

@@ -68,7 +68,7 @@ int dds_recv_priority(Mode mode, const TestDefinition& t) {
 // page fault, a large copy) waits until that call reaches a preemption
 // point. With nothing else on the loops' CPUs there is no such call there.
 std::string keep_off_loop_cpus(Mode mode, const TestDefinition& t) {
-  if (mode != Mode::realtime) return {};
+  if (mode != Mode::realtime || !t.realtime.keep_off_loop_cpus) return {};
   return rt::keep_off_cpus({t.realtime.controller_cpu, t.realtime.plant_cpu});
 }
 

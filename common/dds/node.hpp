@@ -65,7 +65,8 @@ int dds_recv_priority(Mode mode, const TestDefinition& t);
 // In realtime mode, moves the calling thread, and every thread it starts
 // afterwards, off the loops' CPUs (realtime.controller_cpu, plant_cpu) when
 // the machine has others; the loop threads pin themselves back onto theirs.
-// Returns where the threads now run (empty in lockstep: nothing moved).
+// Returns where the threads now run (empty in lockstep, or with
+// realtime.keep_off_loop_cpus false: nothing moved).
 std::string keep_off_loop_cpus(Mode mode, const TestDefinition& t);
 
 // Counters of one endpoint that the service updates itself (real-time safe:
