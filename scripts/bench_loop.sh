@@ -21,6 +21,8 @@
 #   BENCH_BIN       where the marths binaries are (default build/bin)
 #   BENCH_CORE      the loops' core (realtime.controller_cpu and plant_cpu, default 1)
 #   BENCH_OUT       where the runs go (default runs/bench)
+#   BENCH_SHIELD    1: the rest of the machine kept off the loops' core for the
+#                   whole invocation (scripts/rt_shield.sh on CORE, off at the end)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dur=${1:-0}
@@ -38,6 +40,10 @@ busy() {  # other processes using CPU now: the reason a report is not idle
 cut -d' ' -f1-3 /proc/loadavg > "$out/load_before.txt"
 busy > "$out/busy_before.txt" || true
 echo "$core" > "$out/core.txt"
+if [ "${BENCH_SHIELD:-0}" = 1 ]; then
+  scripts/rt_shield.sh on "$core" > "$out/shield.txt"
+  trap 'scripts/rt_shield.sh off >/dev/null' EXIT
+fi
 
 cat > "$out/loopback.xml" <<XML
 <CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>

@@ -104,7 +104,10 @@ if not idle:
 print(f"Machine: {cpu()}, {os.cpu_count()} cores, kernel {platform.release()}; run as uid {os.getuid()}. "
       f"Load average before {before or '?'}, after {after or '?'}.\n")
 core = read(f"{out}/core.txt") or "1"
-print(f"The loops' core (and cyclictest's): CPU {core}.\n")
+shield = read(f"{out}/shield.txt")
+print(f"The loops' core (and cyclictest's): CPU {core}; "
+      + (f"the rest of the machine kept off it ({shield})" if shield else "the rest of the machine not kept off it")
+      + ".\n")
 
 print("Timer alone (cyclictest, SCHED_FIFO 80, the loop's core):\n")
 print("| period µs | wake-ups | lateness p50/p99/max µs | later than one period | rate |")
