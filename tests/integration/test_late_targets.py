@@ -10,7 +10,8 @@ controller.target_late_hold 2 s (longer than the pause: the test must not
 halt). Asserted (no timing of the machine, only what the pause causes):
 - the test completes every step, with exit code 0;
 - summary.json's slow_down counts the event and at least 0.4 s at rest
-  (0.5 s of pause less at most about two steps of Targets already sent);
+  (0.5 s of pause less at most about two steps of Targets already sent),
+  and so do the record's commands (their send times);
 - ActuatorCommand never jumps: the largest change per tick is at most 2x
   that of smooth interpolation of the lockstep run's targets (the check of
   the delayed-link system test), and around the pause the change of that
@@ -86,12 +87,21 @@ class LateTargets(unittest.TestCase):
         self.assertTrue(np.all(np.diff(tick) == 1), "ActuatorCommand ticks are not contiguous in the record")
         inc = float(np.max(np.abs(np.diff(c, axis=0))))
         self.assertLessEqual(inc, 2.0 * smooth, f"largest increment {inc * 1e6:.3f} um/tick, smooth {smooth * 1e6:.3f}")
-        # The pause: the longest run of ticks at rest (x is the excited DOF).
+        # The pause: the longest run of ticks at rest (x is the excited DOF),
+        # as long in wall time as the pause less about two steps. Its length
+        # is the commands' own send times: a loop that overruns skips periods
+        # without counting them as ticks, so ticks x DT falls short of the
+        # wall time on a loaded machine (once 0.385 s for 0.434 s at rest).
         d = np.diff(c[:, 0])
         still = np.flatnonzero(np.abs(d) < 1e-12)
         runs = np.split(still, np.flatnonzero(np.diff(still) != 1) + 1)
         rest = max(runs, key=len)
-        self.assertGreaterEqual(len(rest) * DT, PAUSE_S - 0.1, "the actuators did not rest on the path")
+        order = np.argsort(rec["ActuatorCommand"]["tick"].astype(np.int64), kind="stable")
+        sent = rec["ActuatorCommand"]["send_time_ns"][order].astype(np.int64)
+        rest_s = (sent[rest[-1] + 1] - sent[rest[0]]) / 1e9  # the commands rest[0] .. rest[-1] + 1 are equal
+        self.assertGreaterEqual(rest_s, PAUSE_S - 0.1,
+                                f"the actuators did not rest on the path: {rest_s:.3f} s at rest, "
+                                f"{len(rest)} ticks")
         lo, hi = max(0, rest[0] - 4 * N), min(len(d) - 1, rest[-1] + 4 * N)
         accel = float(np.max(np.abs(np.diff(d[lo:hi]))))
         bound = 1.5 / SLOW_T * DT * smooth + curve
