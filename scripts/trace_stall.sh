@@ -23,10 +23,14 @@ rm -rf "$out"; mkdir -p "$out"
 [ -w "$tr/tracing_on" ] || { echo "trace_stall: $tr is not writable (root, tracefs mounted?)" >&2; exit 2; }
 cut -d' ' -f1-3 /proc/loadavg > "$out/load_before.txt"
 
-reset() {
+cpumask=$(cat "$tr/tracing_cpumask")
+buffer_kb=$(cut -d" " -f1 "$tr/buffer_size_kb")  # "7 (expanded: 1408)" before first use
+reset() {  # tracing off, and tracefs as it was
   echo 0 > "$tr/tracing_on"
   echo 0 > "$tr/events/enable"
   echo > "$tr/trace"
+  echo "$cpumask" > "$tr/tracing_cpumask"
+  echo "$buffer_kb" > "$tr/buffer_size_kb"
 }
 reset
 trap reset EXIT
