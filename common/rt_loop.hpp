@@ -3,7 +3,10 @@
 // The loop sleeps with clock_nanosleep(TIMER_ABSTIME) to the next multiple of
 // the period. A cycle that runs past its period is an overrun: the missed
 // periods are counted and skipped (the loop re-phases to the next future
-// period) instead of being run back to back in a burst.
+// period) instead of being run back to back in a burst. Two counts, because
+// one stall of a millisecond skips several periods: overruns() are the
+// periods skipped, overran_ticks() the cycles that ran past their deadline
+// (cyclictest's "late wake-ups" count the same way: one per stall).
 #pragma once
 
 #include <atomic>
@@ -69,6 +72,7 @@ class PeriodicLoop {
       if (done > next) {
         const std::int64_t missed = (done - next) / period_ns_ + 1;
         overruns_.fetch_add(static_cast<std::uint64_t>(missed), std::memory_order_relaxed);
+        overran_ticks_.fetch_add(1, std::memory_order_relaxed);
         next += missed * period_ns_;
       }
       if (!go_on) break;
@@ -80,6 +84,7 @@ class PeriodicLoop {
 
   std::uint64_t cycles() const noexcept { return cycles_.load(std::memory_order_relaxed); }
   std::uint64_t overruns() const noexcept { return overruns_.load(std::memory_order_relaxed); }
+  std::uint64_t overran_ticks() const noexcept { return overran_ticks_.load(std::memory_order_relaxed); }
   const Histogram& period_histogram() const noexcept { return period_; }
   const Histogram& exec_histogram() const noexcept { return exec_; }
   const Histogram& wake_late_histogram() const noexcept { return wake_late_; }
@@ -92,6 +97,7 @@ class PeriodicLoop {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<std::uint64_t> overruns_{0};
+  std::atomic<std::uint64_t> overran_ticks_{0};
   Histogram period_, exec_, wake_late_;
 };
 

@@ -50,10 +50,16 @@ def cyclictest(path):
                 return us
         return mx
 
-    def late(period):
-        return sum(c for us, c in hist.items() if us > period) + overflows
+    def late(threshold):
+        return sum(c for us, c in hist.items() if us > threshold) + overflows
 
-    return {"n": n, "p50": q(0.5), "p99": q(0.99), "max": mx, "late": late}
+    def skipped(period):
+        # cyclictest, like the loop, skips the periods a late wake-up passed
+        # over: floor(lateness / period) of them. An overflow (past the
+        # histogram) is taken at the maximum.
+        return sum(c * (us // period) for us, c in hist.items() if us > period) + overflows * ((mx or 0) // period)
+
+    return {"n": n, "p50": q(0.5), "p99": q(0.99), "max": mx, "late": late, "skipped": skipped}
 
 
 def ddsperf(path):
@@ -110,17 +116,18 @@ print(f"The loops' core (and cyclictest's): CPU {core}; "
       + ".\n")
 
 print("Timer alone (cyclictest, SCHED_FIFO 80, the loop's core):\n")
-print("| period µs | wake-ups | lateness p50/p99/max µs | later than one period | rate |")
-print("|---|---|---|---|---|")
-timer = {}
+print("| period µs | wake-ups | lateness p50/p99/max µs | later than one period | rate | periods skipped | rate |")
+print("|---|---|---|---|---|---|---|")
+timer, timer_skipped, timer_hist = {}, {}, {}
 for period in (488, 244, 122):
     c = cyclictest(f"{out}/cyclictest_{period}.txt")
     if not c:
-        print(f"| {period} | did not run | | | |")
+        print(f"| {period} | did not run | | | | | |")
         continue
-    late = c["late"](period)
-    timer[period] = late / c["n"]
-    print(f"| {period} | {c['n']} | {c['p50']}/{c['p99']}/{c['max']} | {late} | {100 * timer[period]:.4f} % |")
+    late, skipped = c["late"](period), c["skipped"](period)
+    timer[period], timer_skipped[period], timer_hist[period] = late / c["n"], skipped / c["n"], c
+    print(f"| {period} | {c['n']} | {c['p50']}/{c['p99']}/{c['max']} | {late} | {100 * timer[period]:.4f} % "
+          f"| {skipped} | {100 * timer_skipped[period]:.4f} % |")
 
 print("\nDDS loopback ping-pong (ddsperf), round trip, median second (worst second):\n")
 print("| rate Hz | p50 µs | p99 µs | max µs |")
@@ -139,7 +146,7 @@ if d:
     print(f"| 4096, waitset | {d['p50']:.0f} | {d['p99']:.0f} ({d['p99_worst']:.0f}) | {d['max']:.0f} |")
 
 print("\nThe loop (paper example, controller and plant SCHED_FIFO 80 on the same core):\n")
-print("| run | steps | RMS % | overruns ctl/plant of ticks | overrun rate | ÷ timer's late rate "
+print("| run | steps | RMS % | overruns ctl/plant of ticks | overrun rate | ÷ timer's late rate (periods ÷ wake-ups) "
       "| deadline missed offered/requested (Command, DAQ, Target, Restoring) | ctl wake-up late p99/max µs "
       "| cmd→DAQ round trip p50/p99/max µs |")
 print("|---|---|---|---|---|---|---|---|---|")
@@ -175,6 +182,40 @@ for name, rate in rows:
     print(f"| {name} (control {s['control_rate_hz']:g} Hz, sim {s['sim_rate_hz']:g} Hz) | "
           f"{s['steps_completed']}/{s['steps_planned']} | {'-' if rms is None else f'{rms:.3f}'} | {ov} | "
           f"{rate_txt} | {vs} | {miss} | {wl.get('p99', '-')}/{wl.get('max', '-')} | {l3} |")
+
+print("\nThe loop against the timer in the same units (the controller; one stall of a millisecond skips "
+      "several periods but is one late wake-up, and one tick that ran late). *Skipped*: periods skipped per tick, "
+      "the loop's overruns against cyclictest's wake-ups' floor(lateness / period). *Late*: ticks that ran past "
+      "their deadline against wake-ups later than one period. *Slack*: the timer's wake-ups later than the period "
+      "less the loop's median work (exec p50), the lateness at which a typical tick runs past its deadline:\n")
+print("| run | periods skipped | rate | ÷ timer's | ticks late | rate | ÷ timer's | exec p50 µs | timer later than "
+      "the slack | ÷ that |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for name, rate in rows:
+    s = summary(name)
+    ctl = (s or {}).get("loops", {}).get("controller", {})
+    if not rate or not ctl.get("cycles"):
+        continue
+    period, n = PERIOD_US[rate], ctl["cycles"]
+    c = timer_hist.get(period)
+    if name.endswith("_beside"):
+        c = cyclictest(f"{out}/cyclictest_beside_244.txt") or c
+    late_ticks = ctl.get("breakdown", {}).get("overran_ticks")
+    exec50 = ctl.get("exec_us", {}).get("p50")
+    r_skip = ctl["overruns"] / n
+    cells = [f"{ctl['overruns']}", f"{100 * r_skip:.4f} %", ratio(r_skip, c["skipped"](period) / c["n"]) if c else "-"]
+    if late_ticks is None:
+        cells += ["-", "-", "-"]
+    else:
+        r_late = late_ticks / n
+        cells += [f"{late_ticks}", f"{100 * r_late:.4f} %", ratio(r_late, c["late"](period) / c["n"]) if c else "-"]
+    if exec50 is not None and c and late_ticks is not None:
+        slack = period - exec50
+        t_slack = c["late"](slack) / c["n"]
+        cells += [f"{exec50:.0f}", f"{100 * t_slack:.4f} %", ratio(late_ticks / n, t_slack)]
+    else:
+        cells += ["-", "-", "-"]
+    print(f"| {name}{' (timer beside at FIFO 85)' if name.endswith('_beside') else ''} | " + " | ".join(cells) + " |")
 
 print("\nWhere a tick goes (realtime runs; p50/p99/max µs, to 1 µs; read and write are the DDS take and write, "
       "delivery is a sample's DDS source timestamp to its take, so it includes the wait for the reader's tick (the "

@@ -154,6 +154,7 @@ void Node::publish_breakdown() {
   b.period_ns = loop_->period_ns();
   b.cycles = loop_->cycles();
   b.overruns = loop_->overruns();
+  b.overran_ticks = loop_->overran_ticks();
   b.wake_late = figures(loop_->wake_late_histogram());
   b.read = figures(breakdown_->phase(rt::TickBreakdown::kRead));
   b.compute = figures(breakdown_->phase(rt::TickBreakdown::kCompute));

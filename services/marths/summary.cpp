@@ -28,7 +28,8 @@ formats::Json breakdown_json(const marths_LoopBreakdown& b) {
   formats::Json delivery = formats::Json::object();
   for (int i = 0; i < 2; ++i)
     if (b.delivery_topic[i][0] != '\0') delivery[b.delivery_topic[i]] = figures_json(b.delivery[i]);
-  return {{"wake_late_us", figures_json(b.wake_late)},
+  return {{"overran_ticks", b.overran_ticks},
+          {"wake_late_us", figures_json(b.wake_late)},
           {"read_us", figures_json(b.read)},
           {"compute_us", figures_json(b.compute)},
           {"write_us", figures_json(b.write)},

@@ -152,7 +152,7 @@ TopicTable<marths_LoopBreakdown> breakdown_table(Table& t) {
   TopicTable<S> tt(t);
   tt.field("service", &S::service).field("site", &S::site).field("test_hash", &S::test_hash)
       .field("send_time_ns", &S::send_time_ns).field("period_ns", &S::period_ns).field("cycles", &S::cycles)
-      .field("overruns", &S::overruns);
+      .field("overruns", &S::overruns).field("overran_ticks", &S::overran_ticks);
   const std::pair<const char*, F S::*> phases[] = {
       {"wake_late", &S::wake_late}, {"read", &S::read}, {"compute", &S::compute}, {"write", &S::write}};
   for (const auto& [name, m] : phases) {

@@ -39,6 +39,8 @@ def main(run):
                     problems.append(f"{loop} {phase}: record {n} ticks p99 {p99} us, summary {want[phase + '_us']}")
             if int(np.asarray(b["cycles"]).ravel()[last]) != s["loops"][loop]["cycles"]:
                 problems.append(f"{loop}: record's last cycles differ from the summary's {s['loops'][loop]['cycles']}")
+            if int(np.asarray(b["overran_ticks"]).ravel()[last]) != want["overran_ticks"]:
+                problems.append(f"{loop}: record's last overran_ticks differ from the summary's {want['overran_ticks']}")
             d = np.asarray(b["delivery_count"])[last]
             for k, t in enumerate(received):
                 if int(d[k]) != want["delivery_us"][t]["count"]:

@@ -148,6 +148,8 @@ TEST(EndToEnd, RealtimeShortRunCompletes) {
     const char* received = std::string(loop) == "controller" ? "DaqSample" : "ActuatorCommand";
     ASSERT_TRUE(b["delivery_us"].contains(received)) << b.dump();
     EXPECT_GT(b["delivery_us"][received]["count"].get<std::uint64_t>(), cycles / 2);
+    // A tick that ran late skips one period or more.
+    EXPECT_LE(b["overran_ticks"].get<std::uint64_t>(), j["loops"][loop]["overruns"].get<std::uint64_t>());
     const auto& slow = b["slowest_tick_us"];
     EXPECT_LE(slow["read"].get<double>() + slow["compute"].get<double>() + slow["write"].get<double>(),
               slow["total"].get<double>() + 1e-3);

@@ -66,6 +66,7 @@ TEST(PeriodicLoop, OverrunsAreCountedAndSkippedNotBurst) {
     return ++calls < 5;
   });
   EXPECT_GE(loop.overruns(), 8u);
+  EXPECT_EQ(loop.overran_ticks(), 5u);  // every cycle ran late, each counted once
   // No burst: consecutive cycles start at least the body's duration apart.
   EXPECT_GE(min_gap, period * 5 / 2);
 }
