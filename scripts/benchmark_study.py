@@ -5,9 +5,13 @@ records and plants, in lockstep, and its table and box plots.
 For each case (deploy/examples/rths-benchmark-caseN.yaml), record (El Centro,
 Kobe, Morgan Hill, each at the example's 40 %), plant (the nominal one and
 --perturbed N drawn by plant.uncertainty.seed 1..N, the benchmark's sigmas)
-and mode (none, benchmark_sample, feedforward, ff+fb, ff+fb+adaptive), one `marths run
---mode lockstep`; its summary.json's benchmark_j (J1-J9 against the whole
-structure) goes into OUT/results.json. Then:
+and mode (none, benchmark_sample, feedforward, ff+fb, ff+fb+adaptive), one run:
+`marths simulate` by default (the services' blocks in one process, in
+lockstep's order: lockstep's record byte for byte, tests/integration/
+test_simulate.py, in seconds rather than half a minute), or with --runner
+lockstep `marths run --mode lockstep` over DDS. Its summary.json's
+benchmark_j (J1-J9 against the whole structure) goes into OUT/results.json.
+Then:
 
   DOCS/table.md          J1-J9 per case, record and mode: nominal; median and
                          worst over the perturbed plants; runs an interlock
@@ -24,7 +28,8 @@ summary.json there) are not run again: a study can be resumed.
   scripts/benchmark_study.py --out runs/benchmark [--cases 1 2 3 4]
       [--records elcentro kobe morgan_hill] [--perturbed 20]
       [--modes none benchmark_sample feedforward ff+fb ff+fb+adaptive] [--parallel 2]
-      [--domain 190] [--docs docs/benchmark] [--bin build/bin] [--per-seed] [--no-run]
+      [--runner simulate|lockstep] [--domain 190] [--docs docs/benchmark] [--bin build/bin]
+      [--per-seed] [--no-run]
 """
 import argparse
 import json
@@ -63,9 +68,13 @@ def run_in(a, case, record, seed, mode, domain):
             sets.append(f"plant.uncertainty.seed={seed}")
         if mode in DESIGNED:
             sets.append(f"controller.model={a.controller}")
-        cmd = [os.path.join(a.bin, "marths"), "run", os.path.join(SRC, f"deploy/examples/rths-benchmark-case{case}.yaml"),
-               "--out", out, "--mode", "lockstep", "--no-progress", "--no-recorder",
-               "--set", f"test.domain_id={domain}"] + [x for s in sets for x in ("--set", s)]
+        example = os.path.join(SRC, f"deploy/examples/rths-benchmark-case{case}.yaml")
+        if a.runner == "simulate":
+            cmd = [os.path.join(a.bin, "marths"), "simulate", example, "--out", out]
+        else:
+            cmd = [os.path.join(a.bin, "marths"), "run", example, "--out", out, "--mode", "lockstep", "--no-progress",
+                   "--no-recorder", "--set", f"test.domain_id={domain}"]
+        cmd += [x for s in sets for x in ("--set", s)]
         subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     if not os.path.exists(summary):
         return name, {"case": case, "record": record, "seed": seed, "mode": mode,
@@ -90,7 +99,9 @@ def fmt(v, k):
 
 def table(rows, a):
     lines = ["# RTHS benchmark: J1-J9 per case, record and compensation", "",
-             "Lockstep runs of `scripts/benchmark_study.py` (J1 ms, J2-J9 %; nominal plant, then median and worst "
+             f"Runs of `scripts/benchmark_study.py --runner {a.runner}` "
+             f"({'marths simulate: the lockstep record in one process' if a.runner == 'simulate' else 'marths run --mode lockstep'}; "
+             "J1 ms, J2-J9 %; nominal plant, then median and worst "
              f"over {a.perturbed} perturbed plants, `plant.uncertainty.seed` 1..{a.perturbed}). A run an interlock "
              "stopped is marked *stopped at T s*: its criteria cover the part before the stop.", ""]
     for case in a.cases:
@@ -123,6 +134,63 @@ def table(rows, a):
                                      " | ".join(fmt(v, k) for v, k in zip(vals, J)) + " |")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def goals(rows, a):
+    """The benchmark comparison's goals, checked over every case and record:
+    `none` stopped by an interlock; every compensated run complete; ff+fb (and
+    ff+fb+adaptive) below the sample controller in J2 and J4, nominal and at
+    the median of the perturbed plants; their J1 under 1 ms on the nominal
+    plant. Each line says where a goal holds and lists where it does not."""
+    def sel(case, record, mode, nominal):
+        return [r for r in rows if r["case"] == case and r["record"] == record and r["mode"] == mode
+                and (r["seed"] == 0) == nominal and r.get("criteria")]
+
+    def value(case, record, mode, nominal, k):
+        rs = sel(case, record, mode, nominal)
+        vals = [r["criteria"][k] for r in rs if r["criteria"][k] is not None]
+        return (vals[0] if nominal else float(np.median(vals))) if vals else None
+
+    lines = ["## Goals", ""]
+    if "none" in a.modes:
+        none = [r for r in rows if r["mode"] == "none"]
+        held = [r for r in none if not r["completed"] and (r.get("stop") or "").startswith("Cartesian command past")]
+        lines.append(f"- `none` stopped by the pose interlock: {len(held)} of {len(none)} runs.")
+    for mode in [m for m in a.modes if m != "none"]:
+        runs = [r for r in rows if r["mode"] == mode]
+        bad = [r for r in runs if not r["completed"]]
+        lines.append(f"- `{mode}` completed without an interlock: {len(runs) - len(bad)} of {len(runs)} runs" +
+                     ("" if not bad else ": not " + "; ".join(
+                         f"case {r['case']} {r['record']} seed {r['seed']} ({r.get('stop')})" for r in bad[:10])) + ".")
+    for mode in [m for m in ("ff+fb", "ff+fb+adaptive") if m in a.modes]:
+        if "benchmark_sample" not in a.modes:
+            break
+        for k in ("J2", "J4"):
+            for nominal in (True, False):
+                cells, worse = 0, []
+                for case in a.cases:
+                    for record in a.records:
+                        ours, base = value(case, record, mode, nominal, k), value(case, record, "benchmark_sample", nominal, k)
+                        if ours is None or base is None:
+                            continue
+                        cells += 1
+                        if not ours < base:
+                            worse.append(f"case {case} {record} ({ours:.2f} against {base:.2f})")
+                where = "nominal" if nominal else "median of the perturbed plants"
+                lines.append(f"- `{mode}` {k} below the sample controller's, {where}: {cells - len(worse)} of {cells}" +
+                             (": not in " + "; ".join(worse) if worse else "") + ".")
+        over, cells = [], 0
+        for case in a.cases:
+            for record in a.records:
+                j1 = value(case, record, mode, True, "J1")
+                if j1 is None:
+                    continue
+                cells += 1
+                if not j1 < 1.0:
+                    over.append(f"case {case} {record} ({j1:.1f} ms)")
+        lines.append(f"- `{mode}` J1 under 1 ms, nominal: {cells - len(over)} of {cells}" +
+                     (": not in " + "; ".join(over) if over else "") + ".")
+    return lines + [""]
 
 
 def box_plots(rows, a):
@@ -174,7 +242,8 @@ def main():
     p.add_argument("--modes", nargs="+", default=MODES, choices=MODES)
     p.add_argument("--controller", default=None)
     p.add_argument("--parallel", type=int, default=2)
-    p.add_argument("--domain", type=int, default=190)
+    p.add_argument("--runner", default="simulate", choices=["simulate", "lockstep"])
+    p.add_argument("--domain", type=int, default=190, help="--runner lockstep: the first DDS domain")
     p.add_argument("--docs", default=os.path.join(SRC, "docs/benchmark"))
     p.add_argument("--bin", default=os.path.join(SRC, "build/bin"))
     p.add_argument("--per-seed", action="store_true", help="a row per perturbed plant too, before the median and worst")
@@ -208,7 +277,7 @@ def main():
     with open(os.path.join(a.out, "results.json"), "w") as f:
         json.dump({"rows": rows, "wall_s": wall, "args": vars(a)}, f, indent=1)
     with open(os.path.join(a.docs, "table.md"), "w") as f:
-        f.write(table(rows, a))
+        f.write(table(rows, a) + "\n".join(goals(rows, a)))
     written = box_plots(rows, a)
     print(f"benchmark_study: {len(rows)} of {len(jobs)} runs in the table, {wall:.0f} s; wrote {os.path.join(a.docs, 'table.md')}, "
           + ", ".join(written))

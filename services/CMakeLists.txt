@@ -74,7 +74,7 @@ marths_warnings(marths_design)
 # design) links them too, to check a design.
 add_library(marths_controller_model controller/compensator.cpp controller/feedback.cpp
   controller/baseline_compensator.cpp controller/controller_loop.cpp controller/parameters.cpp
-  controller/benchmark_sample.cpp controller/adaptive_stroke.cpp)
+  controller/benchmark_sample.cpp controller/adaptive_stroke.cpp controller/controller_setup.cpp)
 target_include_directories(marths_controller_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(marths_controller_model PUBLIC Eigen3::Eigen marths_core PRIVATE fmt::fmt)
 marths_warnings(marths_controller_model)
@@ -152,7 +152,7 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
 add_executable(marths marths/main.cpp marths/run.cpp marths/process.cpp marths/summary.cpp marths/ctl.cpp marths/param_client.cpp
   marths/dashboard.cpp ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
   marths/monitor.cpp marths/report.cpp marths/kinematics_cmd.cpp marths/calibrate_cmd.cpp
-  marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp marths/benchmark_eval.cpp)
+  marths/hosts.cpp marths/deploy_cmd.cpp marths/sysid_cmd.cpp marths/design_cmd.cpp marths/benchmark_eval.cpp marths/simulate.cpp)
 # numsub's model: the RTHS benchmark's reference response, offline (benchmark_eval.hpp).
 target_link_libraries(marths PRIVATE marths_dds marths_calibrate marths_recorder_file marths_instrument_log marths_plant_config marths_sysid
   marths_design marths_controller_model marths_numsub_model PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

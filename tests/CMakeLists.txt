@@ -351,6 +351,9 @@ target_link_libraries(benchmark_sample_response PRIVATE marths_controller_model)
 marths_warnings(benchmark_sample_response)
 marths_py_test(unit/test_benchmark_sample.py BenchmarkSample.test_matches_scipy_tustin unit 60
   "MARTHS_SAMPLE_TOOL=$<TARGET_FILE:benchmark_sample_response>")
+# marths simulate against lockstep (domain 221), and what it refuses.
+marths_py_test(integration/test_simulate.py Simulate.test_paper_example_same_record_as_lockstep dds 300)
+marths_py_test(integration/test_simulate.py Simulate.test_refuses_what_it_cannot_run unit 60)
 # The benchmark's case 1 under El Centro end to end in lockstep with each
 # compensation (domains 180-183), four whole-record runs two at a time.
 marths_py_test(integration/test_rths_benchmark.py RthsBenchmark.test_case1_elcentro_every_mode dds 1800)

@@ -1,5 +1,6 @@
 // marths: the operator's command. Subcommands:
 //   marths run TEST.yaml --out DIR [--mode realtime|lockstep] [--set key=value ...] [--hosts HOSTS.yaml]
+//   marths simulate TEST.yaml --out DIR [--set key=value ...]
 //   marths deploy up|down|status HOSTS.yaml [--test TEST.yaml]
 //   marths ctl start|hold|resume|abort --test TEST.yaml
 //   marths ctl get --test TEST.yaml;  marths ctl set NAME VALUE --test TEST.yaml
@@ -25,6 +26,7 @@
 #include "services/marths/monitor.hpp"
 #include "services/marths/report.hpp"
 #include "services/marths/run.hpp"
+#include "services/marths/simulate.hpp"
 #include "services/marths/sysid_cmd.hpp"
 
 int main(int argc, char** argv) {
@@ -47,6 +49,13 @@ int main(int argc, char** argv) {
       ->default_str("8080");
   run_cmd->add_option("--hosts", run.hosts, "hosts file (YAML): each service on its host, with its DDS profile")
       ->check(CLI::ExistingFile);
+
+  marths::launcher::SimulateOptions sim;
+  CLI::App* sim_cmd = app.add_subcommand(
+      "simulate", "a test in one process, without DDS: the lockstep run's record, at the blocks' own speed (studies)");
+  sim_cmd->add_option("test", sim.test, "test definition (YAML)")->required()->check(CLI::ExistingFile);
+  sim_cmd->add_option("--out", sim.out, "output folder (summary.json, timeseries.csv, test.yaml)")->required();
+  sim_cmd->add_option("--set", sim.sets, "override a test field: key.path=value (repeatable)");
 
   marths::launcher::DeployOptions dep;
   CLI::App* dep_cmd = app.add_subcommand("deploy", "start, stop or query the services of a hosts file on their hosts");
@@ -166,6 +175,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return marths::launcher::run(run);
+    if (*sim_cmd) return marths::launcher::simulate(sim);
     if (*dep_cmd) return marths::launcher::deploy(dep);
     if (*ctl_cmd) return marths::launcher::ctl(ctl);
     if (*dash_cmd) return marths::launcher::dashboard(dash);

@@ -43,6 +43,7 @@ class Record {
 struct SummaryInput {
   const TestDefinition* test = nullptr;
   Mode mode = Mode::lockstep;
+  std::string mode_name;  // the summary's mode when not the Mode's own ("simulate": marths simulate)
   bool security = false;  // the run's participants used DDS Security
   double wall_s = 0.0;
   std::string failure;

@@ -18,6 +18,15 @@ UncertaintySigma uncertainty_sigma_of(const TestDefinition& t) {
   return s;
 }
 
+std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
+  std::array<ActuatorParams, 6> a{};
+  for (int i = 0; i < 6; ++i) {
+    const ActuatorConfig& c = t.plant.actuator[i];
+    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp, c.gain};
+  }
+  return a;
+}
+
 PlantParams axis_params_from(const TestDefinition& t) {
   PlantParams p;
   for (int i = 0; i < 6; ++i) {

@@ -6,6 +6,7 @@
 // and is measured meanwhile. marths-rig runs the same component behind UDP.
 #pragma once
 
+#include <array>
 #include <memory>
 
 #include "common/config.hpp"
@@ -19,6 +20,10 @@ namespace marths::plant {
 // (N/m, the RTHS benchmark's) relative to the specimen's nominal stiffness
 // (the x DOF's on the axis model, the column's on the LBCB).
 UncertaintySigma uncertainty_sigma_of(const TestDefinition& t);
+
+// The actuators of plant.actuator before any uncertainty is drawn: what
+// draw_uncertainty perturbs.
+std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t);
 
 // The axis box's parameters from a test definition (with the drawn
 // uncertainty, as lbcb_params_from does for the LBCB).

@@ -46,15 +46,6 @@
 namespace marths::plant {
 namespace {
 
-std::array<ActuatorParams, 6> nominal_actuators(const TestDefinition& t) {
-  std::array<ActuatorParams, 6> a{};
-  for (int i = 0; i < 6; ++i) {
-    const ActuatorConfig& c = t.plant.actuator[i];
-    a[i] = {c.a1b0, c.a2, c.a3, c.beta1, c.beta2, c.kp, c.gain};
-  }
-  return a;
-}
-
 // The component behind the plant, constructed (its description checked) and
 // configured: what may fail fails here, before anything is matched.
 std::unique_ptr<HardwareInterface> make_hardware(const TestDefinition& t, Mode mode) {

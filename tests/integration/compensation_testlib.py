@@ -1,6 +1,7 @@
 """Shared by the compensation tests (test_compensation.py, test_ffb.py,
 test_multiaxial.py): a fresh folder per test, `marths design` of the
 identified box, and a lockstep `marths run` with settings."""
+import json
 import os
 import shutil
 import subprocess
@@ -61,6 +62,33 @@ def run_lockstep(example, out, domain, sets, timeout):
     return subprocess.run([MARTHS, "run", example, "--out", out, "--mode", "lockstep", "--no-progress",
                            "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
                           capture_output=True, text=True, timeout=timeout)
+
+
+def simulate(example, out, sets, timeout=300):
+    """`marths simulate EXAMPLE` (one process, lockstep's order) with `--set`
+    for each of `sets`."""
+    return subprocess.run([MARTHS, "simulate", example, "--out", out] + [a for s in sets for a in ("--set", s)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def assert_same_record(test, lockstep_out, simulate_out):
+    """marths simulate gave lockstep's record, byte for byte, and its summary
+    the same steps, result and criteria."""
+    def read(d, f):
+        with open(os.path.join(d, f), "rb") as fh:
+            return fh.read()
+    a, b = read(lockstep_out, "timeseries.csv"), read(simulate_out, "timeseries.csv")
+    test.assertGreater(len(a), 0)
+    test.assertTrue(a == b, f"{simulate_out}/timeseries.csv differs from {lockstep_out}'s")
+    sa, sb = (json.loads(read(d, "summary.json")) for d in (lockstep_out, simulate_out))
+    test.assertEqual(sb["mode"], "simulate")
+    for k in ("result", "steps_planned", "steps_completed", "rms_error_pct", "peak_error_pct", "benchmark_j"):
+        if k == "benchmark_j" and sa.get(k):
+            test.assertEqual(sa[k]["criteria"], sb[k]["criteria"], k)
+        else:
+            test.assertEqual(sa.get(k), sb.get(k), k)
+    interlocks = [[e["message"] for e in s["events"] if e["code"] == "interlock"] for s in (sa, sb)]
+    test.assertEqual(interlocks[0], interlocks[1])
 
 
 def low_band_error_pct(out, f_max=20.0, fs=1024.0):

@@ -26,6 +26,9 @@ agree with an independent reference computed here (scipy: the distributed
 M, K, C, exact step with a_g linear over it) to 1e-4 of their value
 (measured 1.2e-6).
 
+Each run once more with `marths simulate` (the same blocks in one process,
+in lockstep's order): the same record, byte for byte, and the same criteria.
+
 On a perturbed plant (plant.uncertainty.seed 1), ff+fb and ff+fb+adaptive
 (the actuator-space adaptation beneath ff+fb, docs/compensation.md): both
 complete without an interlock; the adaptive mode has lower J2, J4 under half
@@ -95,9 +98,11 @@ def run(tmp, mode, domain, controller, seed=0):
         sets.append(f"plant.uncertainty.seed={seed}")
     t0 = time.monotonic()
     r = lib.run_lockstep(EXAMPLE, out, domain, sets, timeout=900)
+    secs = time.monotonic() - t0
+    sim = lib.simulate(EXAMPLE, out + "_simulate", sets)
     with open(os.path.join(out, "summary.json")) as f:
         s = json.load(f)
-    return r, s, time.monotonic() - t0
+    return r, s, secs, sim
 
 
 class RthsBenchmark(lib.TmpDirTest):
@@ -111,7 +116,9 @@ class RthsBenchmark(lib.TmpDirTest):
             res = {m: f.result() for m, f in futures.items()}
         j = {}
         for m in modes:
-            r, s, secs = res[m]
+            r, s, secs, sim = res[m]
+            self.assertEqual(sim.returncode, r.returncode, f"{m}: " + sim.stdout[-2000:] + sim.stderr[-2000:])
+            lib.assert_same_record(self, os.path.join(self.tmp, m), os.path.join(self.tmp, m + "_simulate"))
             b = s["benchmark_j"]
             self.assertIsNotNone(b, m)
             self.assertNotIn("error", b, f"{m}: {b}")
@@ -160,8 +167,11 @@ class RthsBenchmark(lib.TmpDirTest):
                        for i, m in enumerate(["ff+fb", "ff+fb+adaptive"])}
             res = {m: f.result() for m, f in futures.items()}
         j = {}
-        for m, (r, s, secs) in res.items():
+        for m, (r, s, secs, sim) in res.items():
             self.assertEqual(r.returncode, 0, f"{m}: " + r.stdout[-2000:] + r.stderr[-2000:])
+            self.assertEqual(sim.returncode, 0, f"{m}: " + sim.stdout[-2000:] + sim.stderr[-2000:])
+            lib.assert_same_record(self, os.path.join(self.tmp, f"{m}_seed{PERTURBED_SEED}"),
+                                   os.path.join(self.tmp, f"{m}_seed{PERTURBED_SEED}_simulate"))
             self.assertEqual(s["result"], "completed", m)
             self.assertEqual([e for e in s["events"] if e["code"] == "interlock"], [], m)
             drawn = [e for e in s["events"] if e["code"] == "plant_uncertainty"]
