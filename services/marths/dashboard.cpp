@@ -378,8 +378,12 @@ int dashboard(const DashboardOptions& o, const std::atomic<bool>* stop) {
   mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   const TestDefinition t = load_test(o.test, o.sets);
   if (o.port < 0 || o.port > 65535) throw ConfigError(fmt::format("marths dashboard: --port {} is not a port", o.port));
-  // Before any thread starts (DDS's, the server's): they all inherit it.
-  const std::string placement = rt::keep_off_cpus({t.realtime.controller_cpu, t.realtime.plant_cpu});
+  // Before any thread starts (DDS's, the server's): they all inherit it. In
+  // either mode (the page does not know the run's): in lockstep the loops'
+  // CPUs are merely left to the loops.
+  const std::string placement = t.realtime.keep_off_loop_cpus
+                                    ? rt::keep_off_cpus({t.realtime.controller_cpu, t.realtime.plant_cpu})
+                                    : std::string("not moved (realtime.keep_off_loop_cpus false)");
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id), with_small_receive_buffers(resolve_dds_config(o.dds_config)));
   Station station(o, t);
   const std::string token = is_loopback(o.bind) ? std::string() : random_token();
