@@ -1,6 +1,8 @@
 """Shared by the compensation tests (test_compensation.py, test_ffb.py,
-test_multiaxial.py): a fresh folder per test, `marths design` of the
-identified box, and a lockstep `marths run` with settings."""
+test_multiaxial.py) and others: a fresh folder per test, `marths design` of
+the identified box, a lockstep `marths run` with settings, `marths simulate`
+and the check that it gave lockstep's record, and the cleanup of processes a
+test started."""
 import json
 import os
 import shutil
@@ -62,6 +64,14 @@ def run_lockstep(example, out, domain, sets, timeout):
     return subprocess.run([MARTHS, "run", example, "--out", out, "--mode", "lockstep", "--no-progress",
                            "--set", f"test.domain_id={domain}"] + [a for s in sets for a in ("--set", s)],
                           capture_output=True, text=True, timeout=timeout)
+
+
+def kill_left(*procs):
+    """Kills and reaps whichever of `procs` still runs (a test's cleanup)."""
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
 
 
 def simulate(example, out, sets, timeout=300):

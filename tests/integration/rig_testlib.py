@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import recorder_testlib as lib  # noqa: E402
+from compensation_testlib import kill_left  # noqa: E402,F401  (the tests' cleanup, shared)
 
 UDP_EXAMPLE = os.path.join(lib.SRC, "deploy", "examples", "paper-sdof-udp.yaml")
 RIG = os.path.join(lib.BIN, "marths-rig")
@@ -57,14 +58,6 @@ def rig_args(target, local_port, *extra, sets=()):
     for s in sets:
         args += ["--set", s]
     return args + list(extra)
-
-
-def kill_left(*procs):
-    """Kills and reaps whichever of `procs` still runs (a test's cleanup)."""
-    for p in procs:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
 
 
 def fault_tick(s):

@@ -174,10 +174,7 @@ class Parameters(lib.TmpDirTest):
                 with open(log.name) as f:
                     self.assertEqual(rc, 0, "".join(reader.lines[-20:]) + f.read()[-3000:])
         finally:
-            for p in (run, twin):
-                if p.poll() is None:
-                    p.kill()
-                    p.wait()
+            lib.kill_left(run, twin)
             for reader in (progress, twin_progress):
                 reader.join(10)
                 reader.process.stdout.close()
