@@ -227,7 +227,7 @@ def box_plots(rows, a):
             ax.legend(fontsize=8)
             fig.tight_layout()
             path = os.path.join(a.docs, f"box_{k}_case{case}.png")
-            fig.savefig(path, dpi=110)
+            fig.savefig(path, dpi=110, bbox_inches="tight")
             plt.close(fig)
             written.append(path)
     return written
