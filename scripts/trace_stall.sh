@@ -20,6 +20,8 @@ core=1  # realtime.controller_cpu and realtime.plant_cpu
 out=runs/trace_stall
 tr=/sys/kernel/tracing
 rm -rf "$out"; mkdir -p "$out"
+# A fresh VM may not have tracefs mounted yet.
+[ -e "$tr/tracing_on" ] || mount -t tracefs nodev "$tr" 2>/dev/null || true
 [ -w "$tr/tracing_on" ] || { echo "trace_stall: $tr is not writable (root, tracefs mounted?)" >&2; exit 2; }
 cut -d' ' -f1-3 /proc/loadavg > "$out/load_before.txt"
 
