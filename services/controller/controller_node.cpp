@@ -45,11 +45,7 @@
 
 #include "common/clock.hpp"
 #include "common/kinematics.hpp"
-#include "common/lbcb_geometry.hpp"
-#include "common/lbcb_kinematics.hpp"
 #include "common/dds/node.hpp"
-#include "common/formats/calibration.hpp"
-#include "services/controller/compensator.hpp"
 #include "services/controller/controller_loop.hpp"
 #include "services/controller/controller_setup.hpp"
 #include "services/controller/feedback.hpp"

@@ -5,7 +5,6 @@
 #include <deque>
 #include <iostream>
 #include <memory>
-#include <span>
 
 #include <fmt/format.h>
 
@@ -97,7 +96,7 @@ class Numsub {
     }
   }
 
-  const marths_Target& first() const { return last_; }
+  const marths_Target& last_published() const { return last_; }  // Target(0) until the first step
   const std::string& failure() const { return failure_; }
 
  private:
@@ -228,7 +227,7 @@ int simulate(const SimulateOptions& o) {
   ControllerLoop loop = controller::make_loop(t, Mode::lockstep);
 
   Record rec;
-  rec.add_target(numsub.first());
+  rec.add_target(numsub.last_published());
   auto drain = [&] {
     numsub.drain([&](const TargetSample& s) { (void)loop.offer_target(s); });
     loop.commit_targets();
@@ -291,9 +290,9 @@ int simulate(const SimulateOptions& o) {
   if (const std::optional<std::string> reason = controller::interlock_reason(t, why, h)) {
     events.push_back(make_event("controller", marths_SEVERITY_FATAL, "interlock", *reason, h.k, t.hash));
   } else if (why != Stop::done && why != Stop::none) {
-    const std::string reason = numsub.failure().empty() ? std::string(controller::describe(why)) : numsub.failure();
-    events.push_back(make_event("controller", marths_SEVERITY_ERROR, "stopped", reason, h.k, t.hash));
-    if (failure.empty()) failure = reason;
+    const std::string what = numsub.failure().empty() ? std::string(controller::describe(why)) : numsub.failure();
+    events.push_back(make_event("controller", marths_SEVERITY_ERROR, "stopped", what, h.k, t.hash));
+    if (failure.empty()) failure = what;
   }
 
   SummaryInput in;

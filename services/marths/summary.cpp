@@ -117,6 +117,9 @@ std::map<std::string, TopicTotals> topic_totals(const SummaryInput& in) {
   return m;
 }
 
+// The summary's mode: the run's, or the runner's own name (marths simulate).
+std::string mode_text(const SummaryInput& in) { return in.mode_name.empty() ? std::string(to_string(in.mode)) : in.mode_name; }
+
 }  // namespace
 
 std::map<std::string, RecordCount> record_counts(const SummaryInput& in) {
@@ -245,7 +248,7 @@ void write_summary_json(const Summary& s, const SummaryInput& in, const std::fil
   r.test = t.name;
   r.definition = t.file.string();
   r.test_hash = t.hash;
-  r.mode = (in.mode_name.empty() ? std::string(to_string(in.mode)) : in.mode_name);
+  r.mode = mode_text(in);
   r.security = in.security;
   r.completed = in.failure.empty() && s.steps_completed == s.steps_planned && s.steps_planned > 0;
   if (!in.failure.empty()) r.failure = in.failure;
@@ -386,7 +389,7 @@ void print_summary(const Summary& s, const SummaryInput& in, std::ostream& out) 
     return v ? fmt::format(fmt::runtime(f), *v) : std::string("n/a");
   };
   out << fmt::format("\n{}: {} of {} steps ({} mode, sim {:g} Hz, control {:g} Hz) in {:.1f} s\n", t.name,
-                     s.steps_completed, s.steps_planned, (in.mode_name.empty() ? std::string(to_string(in.mode)) : in.mode_name), t.sim_rate_hz, t.control_rate_hz,
+                     s.steps_completed, s.steps_planned, mode_text(in), t.sim_rate_hz, t.control_rate_hz,
                      in.wall_s);
   out << fmt::format("  tracking of {}: RMS error {} % (Eq. 5), peak error {} %, delay J1 {} ms\n", kDof[d],
                      num(s.rms_error_pct[d], "{:.3f}"), num(s.peak_error_pct[d], "{:.2f}"),
