@@ -57,7 +57,13 @@ std::string resolve_dds_config(const std::string& choice, int recv_priority) {
 
 // Just below the loop threads, so that a sample is delivered as soon as the
 // loop sleeps; only where SCHED_FIFO is allowed (Cyclone fails otherwise).
-int dds_recv_priority(Mode mode, const TestDefinition& t) {
+// Not for the services off the loop's path (recorder, monitor, launcher):
+// a receive thread of theirs at the same priority takes every sample of the
+// test, and SCHED_FIFO does not share the CPU among equals, so numsub's
+// receive thread would wait behind the recorder's for its Restoring.
+int dds_recv_priority(Mode mode, const TestDefinition& t, std::string_view service) {
+  static constexpr std::array<std::string_view, 4> kOnTheLoopsPath{"controller", "plant", "numsub", "openfresco"};
+  if (std::find(kOnTheLoopsPath.begin(), kOnTheLoopsPath.end(), service) == kOnTheLoopsPath.end()) return 0;
   if (mode != Mode::realtime || t.realtime.priority < 10 || !rt::fifo_allowed()) return 0;
   return t.realtime.priority - 5;
 }
@@ -78,7 +84,7 @@ Node::Node(std::string service, const NodeOptions& options)
       mode_(parse_mode(options.mode)),
       placement_(keep_off_loop_cpus(mode_, test_)),
       domain_(static_cast<dds_domainid_t>(test_.domain_id),
-              resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_))),
+              resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_, service_))),
       participant_(security::make_participant(static_cast<dds_domainid_t>(test_.domain_id), options.security, service_)),
       target_topic(participant_, topic::kTarget),
       restoring_topic(participant_, topic::kRestoring),

@@ -15,6 +15,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -58,9 +59,10 @@ int service_main(int argc, char** argv, const char* service, const char* descrip
 // receive thread SCHED_FIFO at `recv_priority` (0: normal scheduling).
 std::string resolve_dds_config(const std::string& choice, int recv_priority = 0);
 
-// The DDS receive thread's SCHED_FIFO priority for a mode: 0 (none) but in
-// realtime where FIFO is allowed.
-int dds_recv_priority(Mode mode, const TestDefinition& t);
+// The DDS receive thread's SCHED_FIFO priority of a service: 0 (none) but in
+// realtime where FIFO is allowed, and only for the services a tick waits on
+// (controller, plant, numsub, openfresco).
+int dds_recv_priority(Mode mode, const TestDefinition& t, std::string_view service);
 
 // In realtime mode, moves the calling thread, and every thread it starts
 // afterwards, off the loops' CPUs (realtime.controller_cpu, plant_cpu) when

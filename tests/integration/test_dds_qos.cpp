@@ -6,7 +6,9 @@
 #include <thread>
 
 #include "common/clock.hpp"
+#include "common/rt_loop.hpp"
 #include "common/dds/dds.hpp"
+#include "common/dds/node.hpp"
 #include "common/dds/qos.hpp"
 #include "common/dds/topics.hpp"
 
@@ -158,3 +160,19 @@ TEST(DdsQos, FailuresNameTheCallAndTheReturnCode) {
 
 }  // namespace
 }  // namespace marths
+
+// Only the services a tick waits on get a SCHED_FIFO receive thread: one of
+// the recorder's at the same priority would hold numsub's behind it.
+TEST(DdsQos, RealtimeReceiveThreadOnlyOnTheLoopsPath) {
+  marths::TestDefinition t;
+  const int expected = marths::rt::fifo_allowed() ? t.realtime.priority - 5 : 0;
+  for (const char* s : {"controller", "plant", "numsub", "openfresco"}) {
+    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::realtime, t, s), expected) << s;
+    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::lockstep, t, s), 0) << s;
+  }
+  for (const char* s : {"recorder", "monitor", "dashboard", "launcher", "excite", "instrument"})
+    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::realtime, t, s), 0) << s;
+  // Its priority is in the configuration Cyclone gets, and absent at 0.
+  EXPECT_NE(marths::resolve_dds_config("loopback", 75).find("<Priority>75</Priority>"), std::string::npos);
+  EXPECT_EQ(marths::resolve_dds_config("loopback", 0).find("<Threads>"), std::string::npos);
+}
