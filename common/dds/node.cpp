@@ -41,12 +41,12 @@ int service_main(int argc, char** argv, const char* service, const char* descrip
   }
 }
 
-std::string resolve_dds_config(const std::string& choice, int recv_priority) {
+std::string resolve_dds_config(const std::string& choice, bool realtime, int recv_priority) {
   if (choice == "env") return {};
-  if (choice == "loopback") return qos::loopback_config(recv_priority);
+  if (choice == "loopback") return qos::loopback_config(realtime, recv_priority);
   if (choice == "auto") {
     const char* uri = std::getenv("CYCLONEDDS_URI");
-    return (uri && *uri) ? std::string() : qos::loopback_config(recv_priority);
+    return (uri && *uri) ? std::string() : qos::loopback_config(realtime, recv_priority);
   }
   std::ifstream in(choice);
   if (!in) throw ConfigError(fmt::format("--dds-config '{}': cannot open", choice));
@@ -84,7 +84,7 @@ Node::Node(std::string service, const NodeOptions& options)
       mode_(parse_mode(options.mode)),
       placement_(keep_off_loop_cpus(mode_, test_)),
       domain_(static_cast<dds_domainid_t>(test_.domain_id),
-              resolve_dds_config(options.dds_config, dds_recv_priority(mode_, test_, service_))),
+              resolve_dds_config(options.dds_config, mode_ == Mode::realtime, dds_recv_priority(mode_, test_, service_))),
       participant_(security::make_participant(static_cast<dds_domainid_t>(test_.domain_id), options.security, service_)),
       target_topic(participant_, topic::kTarget),
       restoring_topic(participant_, topic::kRestoring),

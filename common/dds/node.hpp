@@ -55,9 +55,10 @@ int service_main(int argc, char** argv, const char* service, const char* descrip
 // Resolves --dds-config to Cyclone XML: "auto" means CYCLONEDDS_URI if set,
 // else the built-in loopback configuration (a test never touches the network
 // unless told to); "env" means CYCLONEDDS_URI or Cyclone's defaults.
-// In realtime mode the built-in loopback configuration also runs Cyclone's
-// receive thread SCHED_FIFO at `recv_priority` (0: normal scheduling).
-std::string resolve_dds_config(const std::string& choice, int recv_priority = 0);
+// In realtime mode the built-in loopback configuration is the realtime one
+// (qos::loopback_config), its receive thread SCHED_FIFO at `recv_priority`
+// (0: normal scheduling).
+std::string resolve_dds_config(const std::string& choice, bool realtime = false, int recv_priority = 0);
 
 // The DDS receive thread's SCHED_FIFO priority of a service: 0 (none) but in
 // realtime where FIFO is allowed, and only for the services a tick waits on

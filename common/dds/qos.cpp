@@ -86,15 +86,18 @@ dds::Qos partition_only(const std::string& partition) {
   return q;
 }
 
-std::string loopback_config(int recv_priority) {
-  std::string threads;
-  if (recv_priority > 1) {
-    threads = fmt::format(
+std::string loopback_config(bool realtime, int recv_priority) {
+  std::string settings;
+  if (realtime) {
+    settings =
         // A larger socket buffer: with Cyclone's default, loopback drops
         // packets in bursts and reliable repair stalls delivery for ~40 ms.
         "<Internal><MultipleReceiveThreads>false</MultipleReceiveThreads>"
         "<SocketReceiveBufferSize min=\"8MB\"/>"
-        "<HeartbeatInterval min=\"1ms\" minsched=\"1ms\">5ms</HeartbeatInterval></Internal>"
+        "<HeartbeatInterval min=\"1ms\" minsched=\"1ms\">5ms</HeartbeatInterval></Internal>";
+  }
+  if (realtime && recv_priority > 1) {
+    settings += fmt::format(
         "<Threads><Thread Name=\"recv\"><Scheduling><Class>realtime</Class><Priority>{}</Priority></Scheduling></Thread>"
         "<Thread Name=\"tev\"><Scheduling><Class>realtime</Class><Priority>{}</Priority></Scheduling></Thread></Threads>",
         recv_priority, recv_priority - 1);
@@ -109,7 +112,7 @@ std::string loopback_config(int recv_priority) {
     <ParticipantIndex>auto</ParticipantIndex>
     <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
     <Peers><Peer Address="127.0.0.1"/></Peers>
-  </Discovery>)" + threads + R"(
+  </Discovery>)" + settings + R"(
 </Domain></CycloneDDS>)";
 }
 

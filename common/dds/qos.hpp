@@ -37,12 +37,12 @@ dds::Qos record(const std::string& partition);
 dds::Qos partition_only(const std::string& partition);
 
 // Cyclone configuration that keeps a test on the loopback interface with
-// unicast discovery: what tests and the single-host demo use. With
-// recv_priority > 0, Cyclone receives on one thread ("recv") that runs
-// SCHED_FIFO at that priority, with its timed-event thread one below, an
-// 8 MB socket receive buffer and a 5 ms heartbeat: in realtime mode the
-// loop's samples pass through these threads and sockets, and with Cyclone's
-// defaults they are what stalls (see BENCHMARKS.md).
-std::string loopback_config(int recv_priority = 0);
+// unicast discovery: what tests and the single-host demo use. realtime:
+// Cyclone receives on one thread ("recv"), with an 8 MB socket receive
+// buffer and a 5 ms heartbeat; with recv_priority > 1 that thread also runs
+// SCHED_FIFO at that priority, its timed-event thread one below. In realtime
+// mode the loop's samples pass through these threads and sockets, and with
+// Cyclone's defaults they are what stalls (see BENCHMARKS.md).
+std::string loopback_config(bool realtime = false, int recv_priority = 0);
 
 }  // namespace marths::qos

@@ -244,7 +244,7 @@ Deployment load_deployment(const std::filesystem::path& file) {
 }
 
 std::string dds_config_xml(const Deployment& d, const Host& h) {
-  if (h.dds == "loopback") return qos::loopback_config(0);
+  if (h.dds == "loopback") return qos::loopback_config();
   if (h.dds == "file") {
     std::ifstream in(h.dds_file);
     if (!in) throw ConfigError(fmt::format("{}: hosts.{}.dds: cannot read '{}'", d.file.string(), h.name, h.dds_file.string()));

@@ -141,7 +141,7 @@ int run(const RunOptions& options) {
       dep && !dep->security_dir.empty() ? dep->security_dir
                                         : (o.security.empty() ? std::filesystem::path{} : std::filesystem::absolute(o.security));
   dds::Domain domain(static_cast<dds_domainid_t>(t.domain_id),
-                     dep ? dds_config_xml(*dep, dep->supervisor_host()) : resolve_dds_config(o.dds_config, dds_recv_priority(mode, t, "launcher")));
+                     dep ? dds_config_xml(*dep, dep->supervisor_host()) : resolve_dds_config(o.dds_config, mode == Mode::realtime, dds_recv_priority(mode, t, "launcher")));
   // Every service's certificates, before any service starts (throws naming the missing file).
   if (!security_dir.empty())
     for (const std::string& s : {std::string("plant"), std::string("controller"), o.source, std::string("recorder")})

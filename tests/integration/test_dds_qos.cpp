@@ -172,7 +172,14 @@ TEST(DdsQos, RealtimeReceiveThreadOnlyOnTheLoopsPath) {
   }
   for (const char* s : {"recorder", "monitor", "dashboard", "launcher", "excite", "instrument"})
     EXPECT_EQ(marths::dds_recv_priority(marths::Mode::realtime, t, s), 0) << s;
-  // Its priority is in the configuration Cyclone gets, and absent at 0.
-  EXPECT_NE(marths::resolve_dds_config("loopback", 75).find("<Priority>75</Priority>"), std::string::npos);
-  EXPECT_EQ(marths::resolve_dds_config("loopback", 0).find("<Threads>"), std::string::npos);
+  // Its priority is in the configuration Cyclone gets, absent at 0; every
+  // realtime participant keeps the larger socket buffer, the recorder's too.
+  const std::string loop = marths::resolve_dds_config("loopback", true, 75);
+  const std::string off_loop = marths::resolve_dds_config("loopback", true, 0);
+  const std::string lockstep = marths::resolve_dds_config("loopback");
+  EXPECT_NE(loop.find("<Priority>75</Priority>"), std::string::npos);
+  EXPECT_EQ(off_loop.find("<Threads>"), std::string::npos);
+  EXPECT_NE(loop.find("<SocketReceiveBufferSize min=\"8MB\"/>"), std::string::npos);
+  EXPECT_NE(off_loop.find("<SocketReceiveBufferSize min=\"8MB\"/>"), std::string::npos);
+  EXPECT_EQ(lockstep.find("<Internal>"), std::string::npos);
 }
