@@ -57,12 +57,15 @@ std::string resolve_dds_config(const std::string& choice, bool realtime, int rec
 
 // Just below the loop threads, so that a sample is delivered as soon as the
 // loop sleeps; only where SCHED_FIFO is allowed (Cyclone fails otherwise).
-// Not for the services off the loop's path (recorder, monitor, launcher):
+// Only for the services a tick waits on: the controller, the plant, and what
+// answers Restoring with Target (numsub, the OpenFresco adapter, excite).
+// Not for the services off the loop's path (recorder, launcher, instrument):
 // a receive thread of theirs at the same priority takes every sample of the
 // test, and SCHED_FIFO does not share the CPU among equals, so numsub's
 // receive thread would wait behind the recorder's for its Restoring.
 int dds_recv_priority(Mode mode, const TestDefinition& t, std::string_view service) {
-  static constexpr std::array<std::string_view, 4> kOnTheLoopsPath{"controller", "plant", "numsub", "openfresco"};
+  static constexpr std::array<std::string_view, 5> kOnTheLoopsPath{"controller", "plant", "numsub", "openfresco",
+                                                                   "excite"};
   if (std::find(kOnTheLoopsPath.begin(), kOnTheLoopsPath.end(), service) == kOnTheLoopsPath.end()) return 0;
   if (mode != Mode::realtime || t.realtime.priority < 10 || !rt::fifo_allowed()) return 0;
   return t.realtime.priority - 5;

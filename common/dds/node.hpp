@@ -62,7 +62,7 @@ std::string resolve_dds_config(const std::string& choice, bool realtime = false,
 
 // The DDS receive thread's SCHED_FIFO priority of a service: 0 (none) but in
 // realtime where FIFO is allowed, and only for the services a tick waits on
-// (controller, plant, numsub, openfresco).
+// (controller, plant, numsub, openfresco, excite).
 int dds_recv_priority(Mode mode, const TestDefinition& t, std::string_view service);
 
 // In realtime mode, moves the calling thread, and every thread it starts

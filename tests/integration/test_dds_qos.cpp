@@ -158,28 +158,28 @@ TEST(DdsQos, FailuresNameTheCallAndTheReturnCode) {
   }
 }
 
-}  // namespace
-}  // namespace marths
-
 // Only the services a tick waits on get a SCHED_FIFO receive thread: one of
 // the recorder's at the same priority would hold numsub's behind it.
 TEST(DdsQos, RealtimeReceiveThreadOnlyOnTheLoopsPath) {
-  marths::TestDefinition t;
-  const int expected = marths::rt::fifo_allowed() ? t.realtime.priority - 5 : 0;
-  for (const char* s : {"controller", "plant", "numsub", "openfresco"}) {
-    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::realtime, t, s), expected) << s;
-    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::lockstep, t, s), 0) << s;
+  TestDefinition t;
+  const int expected = rt::fifo_allowed() ? t.realtime.priority - 5 : 0;
+  for (const char* s : {"controller", "plant", "numsub", "openfresco", "excite"}) {
+    EXPECT_EQ(dds_recv_priority(Mode::realtime, t, s), expected) << s;
+    EXPECT_EQ(dds_recv_priority(Mode::lockstep, t, s), 0) << s;
   }
-  for (const char* s : {"recorder", "monitor", "dashboard", "launcher", "excite", "instrument"})
-    EXPECT_EQ(marths::dds_recv_priority(marths::Mode::realtime, t, s), 0) << s;
+  for (const char* s : {"recorder", "monitor", "dashboard", "launcher", "instrument"})
+    EXPECT_EQ(dds_recv_priority(Mode::realtime, t, s), 0) << s;
   // Its priority is in the configuration Cyclone gets, absent at 0; every
   // realtime participant keeps the larger socket buffer, the recorder's too.
-  const std::string loop = marths::resolve_dds_config("loopback", true, 75);
-  const std::string off_loop = marths::resolve_dds_config("loopback", true, 0);
-  const std::string lockstep = marths::resolve_dds_config("loopback");
+  const std::string loop = resolve_dds_config("loopback", true, 75);
+  const std::string off_loop = resolve_dds_config("loopback", true, 0);
+  const std::string lockstep = resolve_dds_config("loopback");
   EXPECT_NE(loop.find("<Priority>75</Priority>"), std::string::npos);
   EXPECT_EQ(off_loop.find("<Threads>"), std::string::npos);
   EXPECT_NE(loop.find("<SocketReceiveBufferSize min=\"8MB\"/>"), std::string::npos);
   EXPECT_NE(off_loop.find("<SocketReceiveBufferSize min=\"8MB\"/>"), std::string::npos);
   EXPECT_EQ(lockstep.find("<Internal>"), std::string::npos);
 }
+
+}  // namespace
+}  // namespace marths
