@@ -4,8 +4,8 @@
 # rate (default 4096 Hz, simulation 1024 Hz), N times in a row, then a table
 # per run: result, steps, RMS, the controller's overruns (periods skipped) and
 # ticks late, and each loop topic's deadline misses (offered/requested) against
-# the overruns. The load average is read before and after; a report taken on a
-# busy machine says so in its first line. Runs are kept under runs/bench_runs/.
+# the overruns of the loop that writes it. The load average is read before and
+# after; a report taken on a busy machine says so in its first line. Runs are kept under runs/bench_runs/.
 # Usage: scripts/bench_runs.sh [N, default 10] [control rate Hz, default 4096]
 #   BENCH_SHIELD  1: the rest of the machine kept off the loops' core (CPU 1)
 #                 for the whole invocation (scripts/rt_shield.sh)
@@ -39,9 +39,12 @@ shield = os.path.join(out, "shield.txt")
 print(f"Load average before {before}, after {after}; "
       + ("the rest of the machine kept off the loops' core" if os.path.exists(shield) else "not shielded") + ".\n")
 topics = ("ActuatorCommand", "DaqSample", "Target", "Restoring")
-print("| run | result | steps | RMS % | ctl overruns (periods) / ticks late of ticks | "
-      + " | ".join(f"{t} missed off/req" for t in topics) + " | misses ≤ overruns |")
-print("|---|---|---|---|---|" + "---|" * len(topics) + "---|")
+# Each topic against the loop that writes it (numsub's Target keeps the
+# controller's pace, so against the controller's).
+writer = {"ActuatorCommand": "controller", "DaqSample": "plant", "Target": "controller", "Restoring": "controller"}
+print("| run | result | steps | RMS % | ctl overruns (periods) / ticks late of ticks | plant overruns | "
+      + " | ".join(f"{t} missed off/req" for t in topics) + " | misses ≤ the writer's overruns |")
+print("|---|---|---|---|---|---|" + "---|" * len(topics) + "---|")
 done = 0
 for i in range(1, n + 1):
     p = os.path.join(out, f"run{i}", "summary.json")
@@ -53,10 +56,11 @@ for i in range(1, n + 1):
     ctl = s.get("loops", {}).get("controller", {})
     late = ctl.get("breakdown", {}).get("overran_ticks", "-")
     dm = s.get("deadline_missed", {})
-    worst = max([max(dm[t]["offered"], dm[t]["requested"]) for t in topics if t in dm] or [0])
+    overruns = {n: s.get("loops", {}).get(n, {}).get("overruns", 0) for n in ("controller", "plant")}
+    over = [t for t in topics if t in dm and max(dm[t]["offered"], dm[t]["requested"]) > overruns[writer[t]]]
     print(f"| {i} | {s['result']} | {s['steps_completed']}/{s['steps_planned']} | {s.get('rms_error_pct') or 0:.3f} | "
-          f"{ctl.get('overruns', '-')} / {late} of {ctl.get('cycles', '-')} | "
+          f"{ctl.get('overruns', '-')} / {late} of {ctl.get('cycles', '-')} | {overruns['plant']} | "
           + " | ".join(f"{dm[t]['offered']}/{dm[t]['requested']}" if t in dm else "-" for t in topics)
-          + f" | {'yes' if worst <= ctl.get('overruns', 0) else 'no'} |")
+          + f" | {'yes' if not over else 'no: ' + ', '.join(over)} |")
 print(f"\n{done} of {n} runs completed.")
 PY
