@@ -5,7 +5,8 @@
 # per run: result, steps, RMS, the controller's overruns (periods skipped) and
 # ticks late, and each loop topic's deadline misses (offered/requested) against
 # the overruns of the loop that writes it. The load average is read before and
-# after; a report taken on a busy machine says so in its first line. Runs are kept under runs/bench_runs/.
+# after; a report taken on a busy machine says so in its first line. Runs are
+# kept under runs/bench_runs/.
 # Usage: scripts/bench_runs.sh [N, default 10] [control rate Hz, default 4096]
 #   BENCH_SHIELD  1: the rest of the machine kept off the loops' core (CPU 1)
 #                 for the whole invocation (scripts/rt_shield.sh)
@@ -56,7 +57,7 @@ for i in range(1, n + 1):
     ctl = s.get("loops", {}).get("controller", {})
     late = ctl.get("breakdown", {}).get("overran_ticks", "-")
     dm = s.get("deadline_missed", {})
-    overruns = {n: s.get("loops", {}).get(n, {}).get("overruns", 0) for n in ("controller", "plant")}
+    overruns = {loop: s.get("loops", {}).get(loop, {}).get("overruns", 0) for loop in ("controller", "plant")}
     over = [t for t in topics if t in dm and max(dm[t]["offered"], dm[t]["requested"]) > overruns[writer[t]]]
     print(f"| {i} | {s['result']} | {s['steps_completed']}/{s['steps_planned']} | {s.get('rms_error_pct') or 0:.3f} | "
           f"{ctl.get('overruns', '-')} / {late} of {ctl.get('cycles', '-')} | {overruns['plant']} | "
